@@ -1,0 +1,7 @@
+"""Shared plumbing of the NBT packages: parameter sets and the thesis' leg order."""
+
+LEGS: tuple[str, ...] = ("lf", "rf", "lr", "rr")
+"""Leg order used for every per-leg array: left front, right front, left rear, right rear."""
+
+LEG_PAIRS: dict[str, tuple[str, str]] = {"LP1": ("rf", "lr"), "LP2": ("lf", "rr")}
+"""The trot's diagonal leg pairs (ch. 3): LP1 = RF + LR, LP2 = LF + RR."""

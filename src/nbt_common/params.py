@@ -1,0 +1,272 @@
+"""Parameter sets: declared once, loaded from ROS 2 params files, validated once.
+
+A parameter set is a frozen dataclass whose fields are made with :func:`param`. Each field
+carries its description, unit, range and thesis reference, so the same declaration serves
+the ROS-free cores (:func:`load`) and the rclpy nodes (``nbt_common.ros_params``).
+
+Files use the ROS 2 params-file form::
+
+    supervisor:
+      ros__parameters:
+        t_s: 0.01
+
+Any fault (unreadable or malformed YAML, unknown key, wrong type, value out of range) raises
+:class:`ConfigError` naming the file, the key and the value; :func:`exit_on_config_error`
+turns it into a one-line message and exit code 2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, TypeVar, get_type_hints
+
+import yaml
+
+__all__ = [
+    "CONFIG_DIR",
+    "ConfigError",
+    "ParamSpec",
+    "param",
+    "specs",
+    "from_mapping",
+    "read_params_file",
+    "load",
+    "exit_on_config_error",
+]
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
+"""The repository's ``config/`` directory."""
+
+EXIT_CONFIG_ERROR = 2
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A parameter file or value is invalid; names the file, key and value at fault."""
+
+    def __init__(self, source: str, key: str, value: Any, reason: str) -> None:
+        self.source, self.key, self.value, self.reason = source, key, value, reason
+        super().__init__(f"{source}: {key}={value!r}: {reason}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """What a parameter means and which values it takes."""
+
+    name: str
+    type: type
+    default: Any
+    description: str
+    unit: str = ""
+    min: float | None = None
+    max: float | None = None
+    length: int | None = None
+    choices: tuple[Any, ...] | None = None
+    ref: str = ""
+
+    @property
+    def full_description(self) -> str:
+        """Description with unit and thesis reference, as shown to ROS users."""
+        parts = [self.description]
+        if self.unit:
+            parts.append(f"[{self.unit}]")
+        if self.ref:
+            parts.append(f"({self.ref})")
+        return " ".join(parts)
+
+
+def param(
+    default: Any,
+    description: str,
+    *,
+    unit: str = "",
+    min: float | None = None,
+    max: float | None = None,
+    length: int | None = None,
+    choices: tuple[Any, ...] | None = None,
+    ref: str = "",
+) -> Any:
+    """Declare a dataclass field as a parameter (use as ``x: float = param(...)``).
+
+    ``ref`` names the thesis source of the value (e.g. ``"eq. 17.1"``). ``min``/``max`` are
+    inclusive bounds applied to a number or to every element of a list; ``length`` fixes a
+    list's size.
+    """
+    meta = dict(
+        description=description, unit=unit, min=min, max=max, length=length, choices=choices, ref=ref
+    )
+    if isinstance(default, list):
+        default = tuple(default)
+    return dataclasses.field(default=default, metadata={"nbt_param": meta})
+
+
+def specs(cls: type) -> tuple[ParamSpec, ...]:
+    """The parameter specifications of a parameter-set dataclass, in declaration order."""
+    hints = get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        meta = f.metadata.get("nbt_param")
+        if meta is None:
+            continue
+        out.append(ParamSpec(name=f.name, type=_base_type(hints[f.name]), default=f.default, **meta))
+    return tuple(out)
+
+
+def _base_type(hint: Any) -> type:
+    origin = getattr(hint, "__origin__", None)
+    if origin is tuple:
+        args = [a for a in hint.__args__ if a is not Ellipsis]
+        return tuple if not args else _TupleOf(args[0])  # type: ignore[return-value]
+    return hint
+
+
+class _TupleOf:
+    """Marker type for ``tuple[float, ...]`` and friends."""
+
+    def __init__(self, elem: type) -> None:
+        self.elem = elem
+
+    def __repr__(self) -> str:
+        return f"tuple[{self.elem.__name__}, ...]"
+
+
+def _coerce(spec: ParamSpec, value: Any, source: str) -> Any:
+    def fail(reason: str) -> ConfigError:
+        return ConfigError(source, spec.name, value, reason)
+
+    if isinstance(spec.type, _TupleOf):
+        if not isinstance(value, (list, tuple)):
+            raise fail(f"expected a list of {spec.type.elem.__name__}")
+        if spec.length is not None and len(value) != spec.length:
+            raise fail(f"expected {spec.length} elements, got {len(value)}")
+        items = tuple(_coerce_scalar(spec, spec.type.elem, v, fail) for v in value)
+        return items
+    return _coerce_scalar(spec, spec.type, value, fail)
+
+
+def _coerce_scalar(spec: ParamSpec, typ: type, value: Any, fail: Callable[[str], ConfigError]) -> Any:
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise fail("expected true or false")
+        out: Any = value
+    elif typ is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise fail("expected an integer")
+        out = value
+    elif typ is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise fail("expected a number")
+        out = float(value)
+        if not math.isfinite(out):
+            raise fail("expected a finite number")
+    elif typ is str:
+        if not isinstance(value, str):
+            raise fail("expected a string")
+        out = value
+    else:  # pragma: no cover - a programming error in a parameter set
+        raise TypeError(f"unsupported parameter type {typ!r} for {spec.name}")
+    if spec.choices is not None and out not in spec.choices:
+        raise fail(f"expected one of {list(spec.choices)}")
+    if spec.min is not None and out < spec.min:
+        raise fail(f"below the minimum {spec.min}")
+    if spec.max is not None and out > spec.max:
+        raise fail(f"above the maximum {spec.max}")
+    return out
+
+
+def from_mapping(cls: type[T], values: Mapping[str, Any], source: str = "<parameters>") -> T:
+    """Build and validate a parameter set from a mapping; unset keys keep their defaults.
+
+    The dataclass' own ``__post_init__`` may raise ``ConfigError`` for cross-field checks.
+    """
+    known = {s.name: s for s in specs(cls)}
+    kwargs = {}
+    for key, value in values.items():
+        spec = known.get(key)
+        if spec is None:
+            raise ConfigError(source, key, value, f"unknown parameter (known: {', '.join(sorted(known))})")
+        kwargs[key] = _coerce(spec, value, source)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(source, "<set>", dict(values), str(exc)) from exc
+
+
+def read_params_file(path: Path | str, node_name: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node_name`` (or of ``/**``) in a ROS 2 params file.
+
+    Nested mappings are flattened with dots, as ROS 2 does. A file that does not mention the
+    node gives an empty mapping; a node section without ``ros__parameters`` is an error.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(source, "<file>", str(path), f"cannot read: {exc.strerror}") from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(source, "<file>", str(path), f"malformed YAML: {exc}".replace("\n", " ")) from exc
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ConfigError(source, "<file>", type(doc).__name__, "expected a mapping of node names")
+    merged: dict[str, Any] = {}
+    for key in ("/**", node_name, "/" + node_name):
+        section = doc.get(key)
+        if section is None:
+            continue
+        if not isinstance(section, dict) or "ros__parameters" not in section:
+            raise ConfigError(source, key, section, "expected a mapping with 'ros__parameters'")
+        params = section["ros__parameters"]
+        if params is None:
+            continue
+        if not isinstance(params, dict):
+            raise ConfigError(source, f"{key}.ros__parameters", params, "expected a mapping")
+        merged.update(_flatten(params))
+    return merged
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def load(cls: type[T], node_name: str, *paths: Path | str) -> T:
+    """Load a parameter set for ``node_name`` from params files, later files overriding."""
+    values: dict[str, Any] = {}
+    sources: dict[str, str] = {}
+    for path in paths:
+        for key, value in read_params_file(path, node_name).items():
+            values[key] = value
+            sources[key] = str(path)
+    known = {s.name: s for s in specs(cls)}
+    for key, value in values.items():
+        if key not in known:
+            raise ConfigError(sources[key], key, value, f"unknown parameter for node '{node_name}'")
+        _coerce(known[key], value, sources[key])  # names the file the bad value came from
+    return from_mapping(cls, values, ", ".join(dict.fromkeys(sources.values())) or "<defaults>")
+
+
+@contextmanager
+def exit_on_config_error(prog: str) -> Iterator[None]:
+    """Turn a :class:`ConfigError` into one line on stderr and exit code 2."""
+    try:
+        yield
+    except ConfigError as exc:
+        print(f"{prog}: invalid configuration: {exc}", file=sys.stderr)
+        raise SystemExit(EXIT_CONFIG_ERROR) from None

@@ -1,0 +1,1 @@
+"""Path planner (ch. 15) and trajectory planner (ch. 14)."""

@@ -1,0 +1,1 @@
+"""PyBullet bridge: the simulated robot behind the hardware-driver contract."""

@@ -1,0 +1,1 @@
+"""Steering controller (ch. 16): corrects foot targets from the body angle."""

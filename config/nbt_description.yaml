@@ -70,3 +70,30 @@ links:
 foot:
   radius: 0.0050
   lateral_friction: 0.9
+
+# Body inertia model (app. C: homogeneous parts). "trapezoid_prism": the exact homogeneous
+# prism over the trapezoid plan of Table 3.1 (front width size[1], rear width rear_width);
+# its centre of mass lies 0.0140 m ahead of the body centre. "box": a homogeneous box of
+# `size`, centred. Collision shape: the bounding box of `size` in both cases.
+body_inertia_model: trapezoid_prism
+
+# Neck and head placement. Table 3.1 gives sizes and masses only; the placement is NBT's choice,
+# made so that the centre of mass of body + hip + neck + head lies at x = 0.0056 m in {1}
+# (ch. 11). Head up, looking forward (Fig. 3.3 b). neck_tilt_joint sits on the body's top face
+# at base_x; the neck (Table 3.1 "height" 0.1000 m joint centre to joint centre) stands upright
+# on it; neck_pan_joint (about the neck axis) and head_tilt_joint are at the neck's top; the
+# head-tilt axis is at the head's rear end, so the head's centre is head_offset_x ahead of it.
+neck:
+  base_x: 0.0423
+  base_z: 0.0232
+  head_offset_x: 0.0650
+
+# Contact: the feet carry the friction; the body links use the simulator's defaults.
+# Friction combines as the product with the floor's coefficient (PyBullet).
+contact:
+  foot_restitution: 0.0
+  foot_spinning_friction: 0.0
+  foot_rolling_friction: 0.0
+
+# Standard gravity used by the model and the simulator [m/s^2].
+gravity: 9.81

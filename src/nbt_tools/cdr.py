@@ -1,0 +1,50 @@
+"""Exact CDR encoding and decoding from the schema text, for any message type.
+
+``rclpy.serialization.serialize_message`` can return a buffer longer than the message (see
+platform.md), and tf2_msgs has no Python class here, so bags are written from bytes received
+with ``raw=True`` or from bytes encoded here with mcap-ros2-support's dynamic serializer, which
+takes the schema text of :func:`nbt_tools.msgdefs.message_definition`.
+"""
+
+from __future__ import annotations
+
+from array import array
+from collections.abc import Callable
+from functools import cache
+from typing import Any
+
+from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+
+from nbt_tools.msgdefs import message_definition
+
+__all__ = ["to_plain", "encode", "decode"]
+
+
+def to_plain(value: Any) -> Any:
+    """An rclpy message as nested dicts and lists (arrays and numpy arrays become lists)."""
+    if hasattr(value, "get_fields_and_field_types"):
+        return {name: to_plain(getattr(value, name)) for name in value.get_fields_and_field_types()}
+    if isinstance(value, (list, tuple, array)) or hasattr(value, "tolist"):
+        items = value.tolist() if hasattr(value, "tolist") else list(value)
+        return [to_plain(v) for v in items] if isinstance(items, list) else items
+    return value
+
+
+@cache
+def _encoder(type_name: str) -> Callable[[Any], bytes]:
+    return serialize_dynamic(type_name, message_definition(type_name))[type_name]
+
+
+@cache
+def _decoder(type_name: str) -> Callable[[bytes], Any]:
+    return generate_dynamic(type_name, message_definition(type_name))[type_name]
+
+
+def encode(type_name: str, message: Any) -> bytes:
+    """CDR bytes (with the 4-byte encapsulation header) of an rclpy message or plain mapping."""
+    return _encoder(type_name)(to_plain(message))
+
+
+def decode(type_name: str, data: bytes) -> Any:
+    """Decode CDR bytes into a dynamic message object (attributes named as the fields)."""
+    return _decoder(type_name)(data)

@@ -1,0 +1,449 @@
+"""ROS-free PyBullet world of the NBT: the simulated robot behind the sim bridge node.
+
+One :class:`PhysicsWorld` owns one PyBullet client (DIRECT by default, GUI on request), a
+floor plane and the robot loaded from ``urdf/nbt.urdf`` with the URDF's inertias. Joints and
+links are mapped by name. All vectors are SI, world frame z up (REP 103) unless a name says
+``_body`` (base_link axes). The base pose and velocities are those of the ``base_link`` origin
+(thesis {1}), not of PyBullet's centre-of-mass frame.
+
+Motors imitate the Dynamixel DX-113 [Tri] (ch. 3): position control whose torque is capped at
+the URDF effort limit and whose speed is capped at the URDF velocity limit, with an optional
+torque feed-forward. PyBullet's position control is a velocity constraint with stiffness
+positionGain / dt, so the gain is given per second and multiplied by the time step.
+
+Determinism: :meth:`PhysicsWorld.reset` rebuilds the simulation from scratch, so equal inputs
+give bit-identical states whatever ran before (platform notes: fresh clients and
+resetSimulation + reload are bit-identical; saveState/restoreState is not).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pybullet
+import pybullet_data
+from pybullet_utils import bullet_client
+
+from nbt_common import LEGS
+
+__all__ = [
+    "URDF_PATH",
+    "LEG_JOINT_NAMES",
+    "OTHER_JOINT_NAMES",
+    "PhysicsError",
+    "UnknownJoint",
+    "InvalidJointCommand",
+    "JointTargetOutOfRange",
+    "BaseState",
+    "ImuReading",
+    "FootContact",
+    "JointStates",
+    "PhysicsWorld",
+]
+
+URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "nbt.urdf"
+LEG_JOINT_NAMES: tuple[str, ...] = tuple(
+    f"{leg}_{joint}" for leg in LEGS for joint in ("shoulder_pitch_joint", "shoulder_roll_joint", "knee_joint")
+)
+"""The 12 walking joints in LEGS order (theta1, theta2, theta3 per leg)."""
+OTHER_JOINT_NAMES: tuple[str, ...] = ("hip_joint", "neck_tilt_joint", "neck_pan_joint", "head_tilt_joint")
+"""theta_H and the three neck/head joints, held still while walking (ch. 3)."""
+
+_CONTACT_FORCE_MIN_N = 0.0  # PyBullet also reports zero-force points; they add nothing
+
+
+class PhysicsError(ValueError):
+    """Invalid input to the physics world."""
+
+
+class UnknownJoint(PhysicsError):
+    """A joint name that the URDF does not define."""
+
+
+class InvalidJointCommand(PhysicsError):
+    """A non-finite joint target or torque."""
+
+
+class JointTargetOutOfRange(PhysicsError):
+    """A joint target outside the URDF joint limits (never clipped silently)."""
+
+    def __init__(self, joint: str, value: float, lower: float, upper: float) -> None:
+        self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+        super().__init__(f"{joint}: target {value!r} rad outside [{lower}, {upper}]")
+
+
+@dataclasses.dataclass(frozen=True)
+class BaseState:
+    """Ground truth of base_link: origin [m] and orientation (x, y, z, w) in the world,
+    linear velocity of the origin [m/s] and angular velocity [rad/s], both in the world frame."""
+
+    position: np.ndarray
+    orientation_xyzw: np.ndarray
+    linear_velocity: np.ndarray
+    angular_velocity: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class ImuReading:
+    """An ideal IMU at the base_link origin: orientation (x, y, z, w) in the world, angular
+    velocity [rad/s] and specific force [m/s^2] (acceleration minus gravity), both in base_link
+    axes. At rest and level the specific force is (0, 0, +g)."""
+
+    orientation_xyzw: np.ndarray
+    angular_velocity_body: np.ndarray
+    specific_force_body: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class FootContact:
+    """Floor force on one lower leg [N, world]: normal and friction parts, and the point of
+    application [m, world] (force-weighted mean of the contact points; the foot point if none)."""
+
+    normal: np.ndarray
+    friction: np.ndarray
+    point: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        """Normal plus friction force [N, world]."""
+        return self.normal + self.friction
+
+    @property
+    def in_contact(self) -> bool:
+        """True when the floor pushes on the leg."""
+        return bool(self.normal[2] > 0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class JointStates:
+    """Measured joint angles [rad], rates [rad/s] and efforts [N m] (motor plus feed-forward)."""
+
+    names: tuple[str, ...]
+    positions: np.ndarray
+    velocities: np.ndarray
+    efforts: np.ndarray
+
+    def __iter__(self):  # allows ``names, q, qd, tau = world.joint_states()``
+        return iter((self.names, self.positions, self.velocities, self.efforts))
+
+
+@dataclasses.dataclass(frozen=True)
+class _JointInfo:
+    index: int
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+    axis_local: np.ndarray
+    parent_link: int
+    child_link: int
+
+
+class PhysicsWorld:
+    """A PyBullet world with a floor and one NBT; see the module docstring.
+
+    Args:
+        urdf_path: the generated URDF.
+        time_step: physics step [s].
+        gui: open the PyBullet GUI instead of a headless DIRECT client.
+        seed: seed of the measurement noise generator.
+        gravity: standard gravity [m/s^2].
+        solver_iterations: constraint solver iterations per step.
+        position_gain_per_s: position-control stiffness; PyBullet's positionGain is this times
+            ``time_step`` (0.3 at 240 Hz tracks a trot, platform notes).
+        velocity_gain: PyBullet's velocityGain of the position control.
+        floor_lateral_friction: floor friction; PyBullet multiplies it with the foot's.
+        joint_angle_noise_rad: amplitude of uniform white noise added to measured joint angles
+            (thesis sec. 18.3 uses 0.08 rad); 0 for none.
+    """
+
+    def __init__(
+        self,
+        urdf_path: Path | str = URDF_PATH,
+        *,
+        time_step: float = 1.0 / 240.0,
+        gui: bool = False,
+        seed: int = 0,
+        gravity: float = 9.81,
+        solver_iterations: int = 50,
+        position_gain_per_s: float = 72.0,
+        velocity_gain: float = 1.0,
+        floor_lateral_friction: float = 1.0,
+        joint_angle_noise_rad: float = 0.0,
+    ) -> None:
+        for name, value in (("time_step", time_step), ("gravity", gravity),
+                            ("position_gain_per_s", position_gain_per_s)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise PhysicsError(f"{name}={value!r}: expected a positive finite number")
+        if not (math.isfinite(joint_angle_noise_rad) and joint_angle_noise_rad >= 0.0):
+            raise PhysicsError(f"joint_angle_noise_rad={joint_angle_noise_rad!r}: expected >= 0")
+        self.urdf_path = Path(urdf_path)
+        self.time_step = float(time_step)
+        self.gravity = float(gravity)
+        self.seed = seed
+        self._solver_iterations = int(solver_iterations)
+        self._position_gain = position_gain_per_s * self.time_step
+        self._velocity_gain = float(velocity_gain)
+        self._floor_friction = float(floor_lateral_friction)
+        self._noise = float(joint_angle_noise_rad)
+        self._client = bullet_client.BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        self._joints: dict[str, _JointInfo] = {}
+        self.reset({})
+
+    # -- set-up -----------------------------------------------------------------------------
+    def _load(self) -> None:
+        c = self._client
+        c.resetSimulation()
+        c.setGravity(0.0, 0.0, -self.gravity)
+        c.setTimeStep(self.time_step)
+        c.setPhysicsEngineParameter(numSolverIterations=self._solver_iterations, deterministicOverlappingPairs=1)
+        c.setAdditionalSearchPath(pybullet_data.getDataPath())
+        self._floor = c.loadURDF("plane.urdf")
+        c.changeDynamics(self._floor, -1, lateralFriction=self._floor_friction, restitution=0.0)
+        self._robot = c.loadURDF(str(self.urdf_path), flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        self._links: dict[str, int] = {c.getBodyInfo(self._robot)[0].decode(): -1}
+        self._joints = {}
+        for j in range(c.getNumJoints(self._robot)):
+            info = c.getJointInfo(self._robot, j)
+            self._links[info[12].decode()] = j
+            if info[2] == pybullet.JOINT_REVOLUTE:
+                self._joints[info[1].decode()] = _JointInfo(
+                    j, info[8], info[9], info[10], info[11], np.array(info[13], dtype=float), info[16], j
+                )
+        missing = [n for n in LEG_JOINT_NAMES + OTHER_JOINT_NAMES if n not in self._joints]
+        if missing:
+            raise PhysicsError(f"{self.urdf_path}: joints missing: {missing}")
+        self.joint_names: tuple[str, ...] = LEG_JOINT_NAMES + OTHER_JOINT_NAMES
+        self._indices = [self._joints[n].index for n in self.joint_names]
+        self._lower_legs = {leg: self._links[f"{leg}_lower_leg"] for leg in LEGS}
+        self._feet = {leg: self._links[f"{leg}_foot"] for leg in LEGS}
+        inertial = c.getDynamicsInfo(self._robot, -1)
+        self._com_offset = np.array(inertial[3], dtype=float)  # base COM in base_link [m]
+        if any(abs(v) > 0.0 for v in inertial[4][:3]):
+            raise PhysicsError("base_link's inertial frame must not be rotated")
+        self._foot_radius = self._sphere_radius(self._lower_legs[LEGS[0]])
+
+    def _sphere_radius(self, link: int) -> float:
+        for shape in self._client.getCollisionShapeData(self._robot, link):
+            if shape[2] == pybullet.GEOM_SPHERE:
+                return float(shape[3][0])
+        raise PhysicsError(f"{self.urdf_path}: no foot sphere on link {link}")
+
+    @property
+    def client(self) -> bullet_client.BulletClient:
+        """The PyBullet client (for cameras and debugging; do not step it directly)."""
+        return self._client
+
+    @property
+    def robot_id(self) -> int:
+        """PyBullet body id of the robot."""
+        return self._robot
+
+    @property
+    def foot_radius(self) -> float:
+        """Radius of the foot spheres [m]; the sphere centre is the foot point."""
+        return self._foot_radius
+
+    @property
+    def joint_limits(self) -> dict[str, tuple[float, float]]:
+        """URDF position limits [rad] per joint name."""
+        return {n: (self._joints[n].lower, self._joints[n].upper) for n in self.joint_names}
+
+    def close(self) -> None:
+        """Disconnect the client."""
+        self._client.disconnect()
+
+    def __enter__(self) -> PhysicsWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- commands ---------------------------------------------------------------------------
+    def reset(self, stand_pose: Mapping[str, float], base_height: float | None = None) -> None:
+        """Rebuild the world with the robot at rest in ``stand_pose`` (unnamed joints at 0).
+
+        ``base_height`` is the height [m] of the base_link origin above the floor, level and
+        facing +x. ``None`` places the robot so that its lowest foot sphere just touches the floor.
+        The motors then hold the stand pose.
+        """
+        self._validate_positions(stand_pose)
+        c = self._client
+        self._load()
+        self._rng = np.random.default_rng(self.seed)
+        self._targets = {n: 0.0 for n in self.joint_names}
+        self._targets.update({n: float(v) for n, v in stand_pose.items()})
+        self._feedforward: dict[str, float] = {}
+        self._pending_force: tuple[np.ndarray, np.ndarray] | None = None
+        for name in self.joint_names:
+            c.resetJointState(self._robot, self._joints[name].index, self._targets[name], 0.0)
+        if base_height is None:
+            self._place_base(1.0)
+            lowest = min(c.getLinkState(self._robot, f, computeForwardKinematics=1)[4][2] for f in self._feet.values())
+            base_height = 1.0 - lowest + self._foot_radius
+        if not math.isfinite(base_height):
+            raise PhysicsError(f"base_height={base_height!r}: expected a finite number")
+        self._place_base(float(base_height))
+        self._apply_motor_targets()
+        self._velocity_before = self.base_state().linear_velocity
+        self._velocity_after = self._velocity_before
+        self._last_dt = self.time_step
+        self.sim_time = 0.0
+        self.steps = 0
+
+    def _place_base(self, height: float) -> None:
+        com = np.array([0.0, 0.0, height]) + self._com_offset
+        self._client.resetBasePositionAndOrientation(self._robot, com.tolist(), [0.0, 0.0, 0.0, 1.0])
+        self._client.resetBaseVelocity(self._robot, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+    def _validate_positions(self, positions: Mapping[str, float]) -> None:
+        for name, value in positions.items():
+            info = self._joints.get(name)
+            if info is None:
+                raise UnknownJoint(f"unknown joint {name!r} (known: {', '.join(self.joint_names)})")
+            if not math.isfinite(value):
+                raise InvalidJointCommand(f"{name}: non-finite target {value!r}")
+            if not info.lower <= value <= info.upper:
+                raise JointTargetOutOfRange(name, value, info.lower, info.upper)
+
+    def set_joint_targets(
+        self, positions: Mapping[str, float], feedforward_torques: Mapping[str, float] | None = None
+    ) -> None:
+        """Command joint angles [rad] (joints not named keep their target) and optional
+        feed-forward torques [N m] (replacing the previous set; joints not named get none).
+
+        Each motor tracks its target with torque at most the URDF effort limit (1.0 N m) and
+        speed at most the URDF velocity limit (6.98 rad/s), DX-113 [Tri]. The feed-forward acts
+        as a joint torque (equal and opposite on the two links of the joint).
+        Raises UnknownJoint, InvalidJointCommand or JointTargetOutOfRange; nothing is applied then.
+        """
+        self._validate_positions(positions)
+        ff = dict(feedforward_torques or {})
+        for name, value in ff.items():
+            if name not in self._joints:
+                raise UnknownJoint(f"unknown joint {name!r}")
+            if not math.isfinite(value):
+                raise InvalidJointCommand(f"{name}: non-finite feed-forward torque {value!r}")
+        self._targets.update({n: float(v) for n, v in positions.items()})
+        self._feedforward = {n: float(v) for n, v in ff.items() if v != 0.0}
+        self._apply_motor_targets()
+
+    def _apply_motor_targets(self) -> None:
+        c = self._client
+        for name in self.joint_names:
+            info = self._joints[name]
+            c.setJointMotorControl2(
+                self._robot, info.index, pybullet.POSITION_CONTROL,
+                targetPosition=self._targets[name], targetVelocity=0.0,
+                force=info.effort, maxVelocity=info.velocity,
+                positionGain=self._position_gain, velocityGain=self._velocity_gain,
+            )
+
+    def apply_impulse(self, impulse_ns: np.ndarray, point: np.ndarray | None = None) -> None:
+        """Deliver ``impulse_ns`` [N s, world] to base_link during the next physics step, at
+        ``point`` [m, world] (default: the base's centre of mass), e.g. the side hit of sec. 4.1."""
+        impulse = np.asarray(impulse_ns, dtype=float)
+        if impulse.shape != (3,) or not np.all(np.isfinite(impulse)):
+            raise PhysicsError(f"impulse_ns={impulse_ns!r}: expected 3 finite numbers")
+        if point is None:
+            at = np.array(self._client.getBasePositionAndOrientation(self._robot)[0])
+        else:
+            at = np.asarray(point, dtype=float)
+            if at.shape != (3,) or not np.all(np.isfinite(at)):
+                raise PhysicsError(f"point={point!r}: expected 3 finite numbers")
+        self._pending_force = (impulse / self.time_step, at)
+
+    def step(self, n: int = 1) -> None:
+        """Advance the simulation by ``n`` physics steps."""
+        if n < 1:
+            raise PhysicsError(f"n={n!r}: expected at least one step")
+        c = self._client
+        self._velocity_before = self._velocity_after
+        for _ in range(n):
+            if self._pending_force is not None:
+                force, at = self._pending_force
+                c.applyExternalForce(self._robot, -1, force.tolist(), at.tolist(), pybullet.WORLD_FRAME)
+                self._pending_force = None
+            if self._feedforward:
+                self._apply_feedforward()
+            c.stepSimulation()
+        self.steps += n
+        self.sim_time = self.steps * self.time_step
+        self._velocity_after = self.base_state().linear_velocity
+        self._last_dt = n * self.time_step
+
+    def _apply_feedforward(self) -> None:
+        c = self._client
+        for name, tau in self._feedforward.items():
+            info = self._joints[name]
+            orientation = c.getLinkState(self._robot, info.child_link, computeForwardKinematics=1)[5]
+            rot = np.array(c.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+            torque = tau * (rot @ info.axis_local)
+            c.applyExternalTorque(self._robot, info.child_link, torque.tolist(), pybullet.WORLD_FRAME)
+            c.applyExternalTorque(self._robot, info.parent_link, (-torque).tolist(), pybullet.WORLD_FRAME)
+
+    # -- measurements -----------------------------------------------------------------------
+    def joint_states(self) -> JointStates:
+        """Joint angles, rates and efforts in ``joint_names`` order (12 leg joints in LEGS
+        order, then hip and neck/head). Efforts are the torques the motors apply [N m]
+        (position-control torque plus the feed-forward)."""
+        states = self._client.getJointStates(self._robot, self._indices)
+        q = np.array([s[0] for s in states])
+        if self._noise > 0.0:
+            q = q + self._rng.uniform(-self._noise, self._noise, q.shape)
+        qd = np.array([s[1] for s in states])
+        tau = np.array([s[3] + self._feedforward.get(n, 0.0) for s, n in zip(states, self.joint_names)])
+        return JointStates(self.joint_names, q, qd, tau)
+
+    def base_state(self) -> BaseState:
+        """Pose and velocities of the base_link origin in the world (not the COM frame)."""
+        c = self._client
+        com, orn = c.getBasePositionAndOrientation(self._robot)
+        v_com, omega = c.getBaseVelocity(self._robot)
+        rot = np.array(c.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        arm = rot @ self._com_offset
+        omega = np.array(omega)
+        return BaseState(np.array(com) - arm, np.array(orn), np.array(v_com) - np.cross(omega, arm), omega)
+
+    def imu(self) -> ImuReading:
+        """Ideal IMU at base_link; the acceleration is the mean over the last :meth:`step` call."""
+        base = self.base_state()
+        rot = np.array(self._client.getMatrixFromQuaternion(base.orientation_xyzw.tolist())).reshape(3, 3)
+        accel = (self._velocity_after - self._velocity_before) / self._last_dt
+        specific = accel - np.array([0.0, 0.0, -self.gravity])
+        return ImuReading(base.orientation_xyzw, rot.T @ base.angular_velocity, rot.T @ specific)
+
+    def foot_positions(self) -> dict[str, np.ndarray]:
+        """World position [m] of each foot point (the foot sphere's centre)."""
+        c = self._client
+        return {leg: np.array(c.getLinkState(self._robot, f, computeForwardKinematics=1)[4])
+                for leg, f in self._feet.items()}
+
+    def foot_contact_forces(self) -> dict[str, FootContact]:
+        """Floor force on each lower leg (sphere and bar) [N, world], per leg in LEGS order."""
+        c = self._client
+        feet = self.foot_positions()
+        out = {}
+        for leg, link in self._lower_legs.items():
+            normal, friction, moment, weight = np.zeros(3), np.zeros(3), np.zeros(3), 0.0
+            for cp in c.getContactPoints(self._robot, self._floor, link, -1):
+                fn = cp[9]
+                if fn <= _CONTACT_FORCE_MIN_N:
+                    continue
+                n_vec = np.array(cp[7])  # contact normal on the floor, pointing to the robot
+                normal += fn * n_vec
+                friction += cp[10] * np.array(cp[11]) + cp[12] * np.array(cp[13])
+                moment += fn * np.array(cp[5])
+                weight += fn
+            point = moment / weight if weight > 0.0 else feet[leg]
+            out[leg] = FootContact(normal, friction, point)
+        return out
+
+    def body_touches_floor(self) -> bool:
+        """True when any link other than the lower legs touches the floor (a fall)."""
+        allowed = set(self._lower_legs.values())
+        return any(cp[3] not in allowed for cp in self._client.getContactPoints(self._robot, self._floor))

@@ -32,11 +32,12 @@ from typing import Any
 import yaml
 
 from nbt_common import LEGS
-from nbt_common.params import CONFIG_DIR
+from nbt_model.geometry import DESCRIPTION_PATH, LEG_JOINT_NAMES
 
 __all__ = [
-    "DESCRIPTION_PATH",
     "URDF_PATH",
+    "BODY_JOINT_NAMES",
+    "JOINT_NAMES",
     "Inertial",
     "Shape",
     "Link",
@@ -44,14 +45,20 @@ __all__ = [
     "RobotTree",
     "box_inertia",
     "trapezoid_prism_inertia",
+    "read_description",
     "build_tree",
     "to_urdf",
     "generate",
     "main",
 ]
 
-DESCRIPTION_PATH = CONFIG_DIR / "nbt_description.yaml"
-URDF_PATH = CONFIG_DIR.parent / "urdf" / "nbt.urdf"
+URDF_PATH = DESCRIPTION_PATH.parents[1] / "urdf" / "nbt.urdf"
+"""The committed, generated URDF."""
+HIP_JOINT, NECK_TILT_JOINT, NECK_PAN_JOINT, HEAD_TILT_JOINT = BODY_JOINT_NAMES = (
+    "hip_joint", "neck_tilt_joint", "neck_pan_joint", "head_tilt_joint")
+"""theta_H and the three neck/head joints (ch. 3), held still while walking."""
+JOINT_NAMES: tuple[str, ...] = LEG_JOINT_NAMES + BODY_JOINT_NAMES
+"""All 16 actuated joints: the 12 leg joints in LEGS order, then hip and neck/head."""
 ROBOT_NAME = "nbt"
 _SIGNIFICANT_DIGITS = 12  # stable text; far below the 1e-9 m agreement the model needs
 
@@ -145,7 +152,7 @@ def trapezoid_prism_inertia(
     return com_x, (syy + szz, sxx + szz, sxx + syy)
 
 
-def load_description(path: Path | str = DESCRIPTION_PATH) -> dict[str, Any]:
+def read_description(path: Path | str = DESCRIPTION_PATH) -> dict[str, Any]:
     """The raw description mapping (nbt_model.geometry validates the kinematic part)."""
     with Path(path).open(encoding="utf-8") as f:
         return yaml.safe_load(f)
@@ -250,13 +257,13 @@ def build_tree(desc: Mapping[str, Any]) -> RobotTree:
         _box_link("head", parts["head"], _vec(neck["head_offset_x"], 0.0, 0.0)),
     ]
     joints = [
-        Joint("hip_joint", "revolute", "base_link", "hip", _vec(kin["hip_x"], 0, 0), _vec(-1, 0, 0),
+        Joint(HIP_JOINT, "revolute", "base_link", "hip", _vec(kin["hip_x"], 0, 0), _vec(-1, 0, 0),
               _limit(desc, "hip")),
-        Joint("neck_tilt_joint", "revolute", "base_link", "neck", _vec(neck["base_x"], 0, neck["base_z"]),
+        Joint(NECK_TILT_JOINT, "revolute", "base_link", "neck", _vec(neck["base_x"], 0, neck["base_z"]),
               _vec(0, 1, 0), _limit(desc, "neck_tilt")),
-        Joint("neck_pan_joint", "revolute", "neck", "neck_pan_link", _vec(0, 0, neck_height), _vec(0, 0, 1),
+        Joint(NECK_PAN_JOINT, "revolute", "neck", "neck_pan_link", _vec(0, 0, neck_height), _vec(0, 0, 1),
               _limit(desc, "neck_pan")),
-        Joint("head_tilt_joint", "revolute", "neck_pan_link", "head", _vec(0, 0, 0), _vec(0, 1, 0),
+        Joint(HEAD_TILT_JOINT, "revolute", "neck_pan_link", "head", _vec(0, 0, 0), _vec(0, 1, 0),
               _limit(desc, "head_tilt")),
     ]
     for leg in LEGS:
@@ -337,7 +344,7 @@ def to_urdf(tree: RobotTree) -> str:
 
 def generate(description_path: Path | str = DESCRIPTION_PATH) -> str:
     """URDF text generated from the description file."""
-    return to_urdf(build_tree(load_description(description_path)))
+    return to_urdf(build_tree(read_description(description_path)))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -29,11 +29,11 @@ import pybullet_data
 from pybullet_utils import bullet_client
 
 from nbt_common import LEGS
+from nbt_model.urdf_gen import JOINT_NAMES, URDF_PATH
 
 __all__ = [
     "URDF_PATH",
-    "LEG_JOINT_NAMES",
-    "OTHER_JOINT_NAMES",
+    "JOINT_NAMES",
     "PhysicsError",
     "UnknownJoint",
     "InvalidJointCommand",
@@ -45,13 +45,6 @@ __all__ = [
     "PhysicsWorld",
 ]
 
-URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "nbt.urdf"
-LEG_JOINT_NAMES: tuple[str, ...] = tuple(
-    f"{leg}_{joint}" for leg in LEGS for joint in ("shoulder_pitch_joint", "shoulder_roll_joint", "knee_joint")
-)
-"""The 12 walking joints in LEGS order (theta1, theta2, theta3 per leg)."""
-OTHER_JOINT_NAMES: tuple[str, ...] = ("hip_joint", "neck_tilt_joint", "neck_pan_joint", "head_tilt_joint")
-"""theta_H and the three neck/head joints, held still while walking (ch. 3)."""
 
 _CONTACT_FORCE_MIN_N = 0.0  # PyBullet also reports zero-force points; they add nothing
 
@@ -214,10 +207,10 @@ class PhysicsWorld:
                 self._joints[info[1].decode()] = _JointInfo(
                     j, info[8], info[9], info[10], info[11], np.array(info[13], dtype=float), info[16], j
                 )
-        missing = [n for n in LEG_JOINT_NAMES + OTHER_JOINT_NAMES if n not in self._joints]
+        missing = [n for n in JOINT_NAMES if n not in self._joints]
         if missing:
             raise PhysicsError(f"{self.urdf_path}: joints missing: {missing}")
-        self.joint_names: tuple[str, ...] = LEG_JOINT_NAMES + OTHER_JOINT_NAMES
+        self.joint_names: tuple[str, ...] = JOINT_NAMES
         self._indices = [self._joints[n].index for n in self.joint_names]
         self._lower_legs = {leg: self._links[f"{leg}_lower_leg"] for leg in LEGS}
         self._feet = {leg: self._links[f"{leg}_foot"] for leg in LEGS}

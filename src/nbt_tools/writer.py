@@ -21,6 +21,7 @@ from mcap.writer import CompressionType, Writer
 
 from nbt_tools import cdr
 from nbt_tools.metadata import (
+    METADATA_FILE,
     SERIALIZATION_FORMAT,
     TopicInfo,
     bag_file_name,
@@ -50,21 +51,21 @@ class BagError(ValueError):
 class BagWriter:
     """Writer of one bag directory; use as a context manager or call :meth:`close`.
 
-    Topics are added with :meth:`add_topic` before their first message. Payloads are exact CDR
+    ``file_name`` defaults to rosbag2's ``<name>_0.mcap``. Topics are added with :meth:`add_topic` before their first message. Payloads are exact CDR
     bytes (from a ``raw=True`` subscription or :func:`nbt_tools.cdr.encode`); times are in ns.
     """
 
     def __init__(self, path: Path | str, *, compression: str = "zstd",
-                 flush_interval_ns: int = DEFAULT_FLUSH_NS) -> None:
+                 flush_interval_ns: int = DEFAULT_FLUSH_NS, file_name: str | None = None) -> None:
         if compression not in _COMPRESSION:
             raise BagError(f"compression {compression!r}: expected one of {sorted(_COMPRESSION)}")
         if flush_interval_ns <= 0:
             raise BagError(f"flush interval {flush_interval_ns} ns: expected > 0")
         self.path = Path(path)
-        if self.path.is_file() or (self.path.is_dir() and any(self.path.iterdir())):
-            raise BagError(f"{self.path}: exists already and is not an empty directory")
+        self.file_path = self.path / (file_name or bag_file_name(self.path))
+        if self.path.is_file() or self.file_path.exists() or (self.path / METADATA_FILE).exists():
+            raise BagError(f"{self.path}: a bag exists there already")
         self.path.mkdir(parents=True, exist_ok=True)
-        self.file_path = self.path / bag_file_name(self.path)
         self._stream = self.file_path.open("wb")
         self._mcap = Writer(self._stream, chunk_size=_CHUNK_BYTES, compression=_COMPRESSION[compression])
         self._mcap.start(profile=PROFILE, library=LIBRARY)
@@ -84,17 +85,24 @@ class BagWriter:
         return tuple(TopicInfo(t.name, t.type, t.qos, t.type_hash, self._counts[t.name])
                      for t in self._topics.values())
 
-    def add_topic(self, name: str, type_name: str, qos: Sequence[QosProfile]) -> None:
-        """Declare a topic: its ``pkg/msg/Type`` and the QoS profiles its publishers offer."""
+    def add_topic(self, name: str, type_name: str, qos: Sequence[QosProfile], *,
+                  definition: str | None = None, hash_string: str | None = None) -> None:
+        """Declare a topic: its ``pkg/msg/Type`` and the QoS profiles its publishers offer.
+
+        The schema text and type hash come from the installed definition unless given (as
+        when a bag is rewritten from its own records).
+        """
         if name in self._topics:
             if self._topics[name].type != type_name:
                 raise BagError(f"topic {name}: added as {self._topics[name].type}, now {type_name}")
             return
         if type_name not in self._schemas:
-            definition = message_definition(type_name)
+            if definition is None:
+                definition = message_definition(type_name)
             self._schemas[type_name] = self._mcap.register_schema(
                 name=type_name, encoding=SCHEMA_ENCODING, data=definition.encode("utf-8"))
-        info = TopicInfo(name, type_name, tuple(qos), type_hash(type_name))
+        info = TopicInfo(name, type_name, tuple(qos),
+                         type_hash(type_name) if hash_string is None else hash_string)
         self._channels[name] = self._mcap.register_channel(
             topic=name, message_encoding=SERIALIZATION_FORMAT, schema_id=self._schemas[type_name],
             metadata={"offered_qos_profiles": to_yaml(info.qos), "topic_type_hash": info.type_hash})

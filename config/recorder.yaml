@@ -1,0 +1,6 @@
+# The recorder node (nbt_tools.recorder): NBT defaults.
+recorder:
+  ros__parameters:
+    compression: zstd
+    flush_interval_s: 1.0
+    urdf_path: ""

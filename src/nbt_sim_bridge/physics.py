@@ -429,7 +429,8 @@ class PhysicsWorld:
                     continue
                 n_vec = np.array(cp[7])  # contact normal on the floor, pointing to the robot
                 normal += fn * n_vec
-                friction += cp[10] * np.array(cp[11]) + cp[12] * np.array(cp[13])
+                # PyBullet reports the friction directions for the floor's side: negate
+                friction -= cp[10] * np.array(cp[11]) + cp[12] * np.array(cp[13])
                 moment += fn * np.array(cp[5])
                 weight += fn
             point = moment / weight if weight > 0.0 else feet[leg]

@@ -1,0 +1,14 @@
+# Path planner (thesis ch. 15), NBT's corrected defaults. Frame {xx0}: x down, y backward, z left.
+# Thesis values: config/thesis/path_planner.yaml; deviations: docs/thesis_deviations.md.
+path_planner:
+  ros__parameters:
+    t_s: 0.01                 # 100 Hz control (thesis 0.1 s, ch. 18); same in every control node
+    t_dp_initial_s: 0.6       # eq. 15.7
+    t_dp_min_s: 0.3           # shortest period accepted from V_D (NBT safety bound)
+    foot_height_m: 0.135      # eq. 16.8/16.9 give 0.1180, out of reach (DIGEST erratum 7)
+    swing_end_y_m: -0.0717    # eq. 15.1, 16.8
+    stand_end_y_m: 0.0200     # eq. 15.4, 16.9
+    start_y_m: -0.02585       # middle of the stride, the apex of the swing curve (eq. 15.6: -0.0146)
+    foot_lateral_m: 0.0152    # eq. 15.1
+    lift_m: 0.01              # ch. 15 (before eq. 15.6)
+    timer_overrun: hold       # thesis: wrap (Fig. 15.3)

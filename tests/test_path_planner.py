@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import yaml
 import pytest
 
 from nbt_common.params import CONFIG_DIR, ConfigError, load
@@ -143,3 +144,23 @@ def test_nbt_start_pose_is_the_middle_of_the_stride() -> None:
 
 def test_nbt_defaults_are_the_dataclass_defaults() -> None:
     assert nbt_params() == PathPlannerParams()
+
+
+def _node_values(directory, key: str) -> dict[str, object]:
+    values = {}
+    for path in sorted(directory.glob("*.yaml")):
+        doc = yaml.safe_load(path.read_text()) or {}
+        for node, section in doc.items():
+            params = section.get("ros__parameters") if isinstance(section, dict) else None
+            if isinstance(params, dict) and key in params:
+                values[f"{path.name}:{node}"] = params[key]
+    return values
+
+
+@pytest.mark.parametrize("directory", [CONFIG_DIR, CONFIG_DIR / "thesis"], ids=["nbt", "thesis"])
+def test_shared_gait_parameters_agree_across_node_files(directory) -> None:
+    t_s = _node_values(directory, "t_s")
+    assert {"path_planner.yaml:path_planner", "trajectory_planner.yaml:trajectory_planner"} <= t_s.keys()
+    assert len(set(t_s.values())) == 1, t_s
+    lift = _node_values(directory, "lift_m")
+    assert len(lift) >= 2 and len(set(lift.values())) == 1, lift

@@ -17,18 +17,17 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 
 from nbt_common import LEGS
 from nbt_common import topics as graph
+from nbt_model.urdf_gen import JOINT_NAMES
 from nbt_tools.msgdefs import type_name_of
 from nbt_tools.qos import from_rclpy
 from nbt_tools.writer import BagWriter
 
-__all__ = ["JOINT_NAMES", "CONTROL_RATE_HZ", "PERIOD_S", "synthetic_messages", "write_synthetic_bag"]
+__all__ = ["CONTROL_RATE_HZ", "PERIOD_S", "synthetic_messages", "write_synthetic_bag"]
 
 CONTROL_RATE_HZ = 100.0
 """The graph's control rate (ticks per simulated second)."""
 PERIOD_S = 0.6
 """Trot period t_dP of the synthetic run [s] (thesis ch. 18)."""
-JOINT_NAMES = tuple(f"{leg}_{j}" for leg in LEGS for j in ("shoulder_pitch_joint", "shoulder_roll_joint",
-                                                          "knee_joint")) + ("hip_joint",)
 _SHOULDER_TO_FOOT = (0.0, 0.0, -0.12)
 """Nominal foot position in its shoulder frame [m] (REP 103 axes)."""
 

@@ -1,0 +1,142 @@
+"""Schema text layout (rosbag2_cpp LocalMessageDefinitionSource), type hashes, exact CDR, QoS YAML."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from geometry_msgs.msg import Vector3Stamped
+from hypothesis import given
+from hypothesis import strategies as st
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosidl_generator_type_description import calculate_type_hash
+from sensor_msgs.msg import JointState
+
+from nbt_common import topics as graph
+from nbt_tools import cdr
+from nbt_tools.msgdefs import (
+    SEPARATOR,
+    MessageTypeError,
+    dependencies,
+    message_definition,
+    share_dirs,
+    type_hash,
+    type_name_of,
+)
+from nbt_tools.qos import INFINITE, QosProfile, from_rclpy, from_yaml, to_yaml
+
+
+def _block_names(text: str) -> list[str]:
+    return [line.removeprefix("MSG: ") for line in text.splitlines() if line.startswith("MSG: ")]
+
+
+def test_nested_types_depth_first_with_sorted_siblings() -> None:
+    # Odometry's fields: Header, PoseWithCovariance, TwistWithCovariance -> sorted by name.
+    assert _block_names(message_definition("nav_msgs/msg/Odometry")) == [
+        "geometry_msgs/PoseWithCovariance", "geometry_msgs/Pose", "geometry_msgs/Point",
+        "geometry_msgs/Quaternion", "geometry_msgs/TwistWithCovariance", "geometry_msgs/Twist",
+        "geometry_msgs/Vector3", "std_msgs/Header", "builtin_interfaces/Time",
+    ]
+
+
+def test_each_nested_type_once_and_introduced_by_the_separator() -> None:
+    text = message_definition("trajectory_msgs/msg/MultiDOFJointTrajectory")
+    names = _block_names(text)
+    assert len(names) == len(set(names))
+    assert "geometry_msgs/Vector3" in names and "builtin_interfaces/Duration" in names
+    assert text.count(f"\n{SEPARATOR}\nMSG: ") == len(names)
+    assert len(SEPARATOR) == 80 and set(SEPARATOR) == {"="}
+
+
+def test_package_relative_field_types_resolve_to_the_own_package() -> None:
+    # TransformStamped.msg writes "Transform transform" without a package.
+    assert dependencies("geometry_msgs/msg/TransformStamped") == ("geometry_msgs/Transform", "std_msgs/Header")
+
+
+def test_tf_message_definition_is_vendored() -> None:
+    text = message_definition("tf2_msgs/msg/TFMessage")
+    assert text.startswith("geometry_msgs/TransformStamped[] transforms\n")
+    assert _block_names(text)[0] == "geometry_msgs/TransformStamped"
+
+
+@pytest.mark.parametrize("bad", ["nope/msg/Nothing", "std_msgs/msg/NoSuchType", "just_a_word", "a/b/c/d"])
+def test_unknown_or_malformed_type_raises(bad: str) -> None:
+    with pytest.raises(MessageTypeError):
+        message_definition(bad)
+
+
+def test_type_hash_from_the_installed_json() -> None:
+    assert type_hash("sensor_msgs/msg/JointState") == (
+        "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e")
+    assert type_hash("std_msgs/msg/NoSuchType") == ""
+
+
+def test_vendored_tf_message_hash_recomputes_from_its_description() -> None:
+    path = next(d / "tf2_msgs/msg/TFMessage.json" for d in share_dirs() if (d / "tf2_msgs/msg/TFMessage.json").is_file())
+    doc = json.loads(path.read_text())
+    assert calculate_type_hash(doc["type_description_msg"]) == type_hash("tf2_msgs/msg/TFMessage")
+    # Its nested description is TransformStamped's own, whose hash matches the installed one.
+    ts = json.loads(next(d / "geometry_msgs/msg/TransformStamped.json" for d in share_dirs()
+                         if (d / "geometry_msgs/msg/TransformStamped.json").is_file()).read_text())
+    assert calculate_type_hash(ts["type_description_msg"]) == type_hash("geometry_msgs/msg/TransformStamped")
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+ros_text = st.text(alphabet=st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",)), max_size=8)
+"""ROS strings are NUL-terminated in CDR, so they cannot hold NUL."""
+
+
+@given(names=st.lists(ros_text, max_size=5), data=st.data())
+def test_encode_round_trips_through_rclpy(names: list[str], data: st.DataObject) -> None:
+    n = len(names)
+    msg = JointState(name=names, position=data.draw(st.lists(finite, min_size=n, max_size=n)),
+                     velocity=data.draw(st.lists(finite, min_size=n, max_size=n)))
+    msg.header.stamp.sec = data.draw(st.integers(0, 2**31 - 1))
+    msg.header.frame_id = data.draw(ros_text)
+    encoded = cdr.encode("sensor_msgs/msg/JointState", msg)
+    assert deserialize_message(encoded, JointState) == msg
+    assert len(encoded) <= len(serialize_message(msg))  # rclpy's buffer may carry slack, never less
+
+
+def test_encoded_length_is_exact_where_rclpy_has_slack() -> None:
+    msg = JointState(name=["a"], position=[1.0])  # empty velocity and effort
+    exact = cdr.encode("sensor_msgs/msg/JointState", msg)
+    assert len(serialize_message(msg)) > len(exact)
+    assert deserialize_message(exact, JointState) == msg
+
+
+@pytest.mark.parametrize("topic", graph.ALL_TOPICS, ids=lambda t: t.name)
+def test_every_graph_type_round_trips(topic: graph.Topic) -> None:
+    msg = topic.type()
+    if isinstance(msg, Odometry):
+        msg.pose.covariance[7] = 0.25
+    if isinstance(msg, Vector3Stamped):
+        msg.vector.y = -math.pi
+    name = type_name_of(topic.type)
+    encoded = cdr.encode(name, msg)
+    assert deserialize_message(encoded, topic.type) == msg
+    decoded = cdr.decode(name, encoded)
+    assert cdr.encode(name, decoded) == encoded
+
+
+@given(depth=st.integers(0, 1000), reliability=st.sampled_from(["reliable", "best_effort"]),
+       durability=st.sampled_from(["volatile", "transient_local"]),
+       deadline=st.one_of(st.none(), st.integers(1, 10**12)))
+def test_qos_yaml_round_trip(depth: int, reliability: str, durability: str, deadline: int | None) -> None:
+    qos = QosProfile(reliability=reliability, durability=durability, depth=depth, deadline_ns=deadline)
+    assert from_yaml(to_yaml([qos])) == (qos,)
+
+
+def test_qos_from_rclpy_writes_infinite_durations() -> None:
+    qos = from_rclpy(graph.LATCHED_QOS)
+    d = qos.as_dict()
+    assert (d["reliability"], d["durability"], d["history"], d["depth"]) == ("reliable", "transient_local",
+                                                                             "keep_last", 1)
+    assert d["deadline"] == INFINITE == {"sec": 9223372036, "nsec": 854775807}
+
+
+def test_qos_rejects_unknown_policy() -> None:
+    with pytest.raises(ValueError, match="reliability"):
+        QosProfile(reliability="sometimes")

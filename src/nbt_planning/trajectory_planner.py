@@ -52,7 +52,7 @@ class TrajectoryPlannerParams:
     lift_m: float = param(0.01, "foot lift h at the middle of the swing curve; equals the path planner's",
                           unit="m", min=0.0, max=0.05, ref="eq. 4.1, ch. 15")
     measured_weight: float = param(
-        0.2, "weight w of the measured foot position P_m in the re-planning reference "
+        0.0, "weight w of the measured foot position P_m in the re-planning reference "
         "P_T(i-1) + w (P_m - P_T(i-1)); 1 = thesis P_m feedback, 0 = eq. 14.2's P_T(i-1)",
         min=0.0, max=1.0, ref="sec. 14.1, eq. 14.2")
 

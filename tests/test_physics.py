@@ -76,9 +76,10 @@ def test_reset_places_base_link_not_the_com():
         assert world.base_state().position[2] == pytest.approx(STAND_DEPTH_M + world.foot_radius, abs=1e-6)
 
 
-def test_stands_still_for_two_seconds():
+@pytest.mark.parametrize("depth", [0.125, STAND_DEPTH_M])
+def test_stands_still_for_two_seconds(depth):
     with PhysicsWorld(time_step=1.0 / RATE_HZ) as world:
-        world.reset(stand_pose())
+        world.reset(stand_pose(depth))
         start = world.base_state()
         heights, tilts = [], []
         for _ in range(2 * RATE_HZ // 10):

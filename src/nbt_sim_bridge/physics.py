@@ -412,14 +412,14 @@ class PhysicsWorld:
 
     def foot_positions(self) -> dict[str, np.ndarray]:
         """World position [m] of each foot point (the foot sphere's centre)."""
-        c = self._client
-        return {leg: np.array(c.getLinkState(self._robot, f, computeForwardKinematics=1)[4])
-                for leg, f in self._feet.items()}
+        return {leg: self._foot_position(leg) for leg in LEGS}
+
+    def _foot_position(self, leg: str) -> np.ndarray:
+        return np.array(self._client.getLinkState(self._robot, self._feet[leg], computeForwardKinematics=1)[4])
 
     def foot_contact_forces(self) -> dict[str, FootContact]:
         """Floor force on each lower leg (sphere and bar) [N, world], per leg in LEGS order."""
         c = self._client
-        feet = self.foot_positions()
         out = {}
         for leg, link in self._lower_legs.items():
             normal, friction, moment, weight = np.zeros(3), np.zeros(3), np.zeros(3), 0.0
@@ -433,7 +433,7 @@ class PhysicsWorld:
                 friction -= cp[10] * np.array(cp[11]) + cp[12] * np.array(cp[13])
                 moment += fn * np.array(cp[5])
                 weight += fn
-            point = moment / weight if weight > 0.0 else feet[leg]
+            point = moment / weight if weight > 0.0 else self._foot_position(leg)
             out[leg] = FootContact(normal, friction, point)
         return out
 

@@ -1,0 +1,10 @@
+# Steering controller (thesis ch. 16), NBT's corrected defaults. Frame {xx0}: x down,
+# y backward, z left; legs in the order lf, rf, lr, rr. Thesis values: config/thesis/steering.yaml.
+steering:
+  ros__parameters:
+    # P_M,opp for NBT's lower stance (feet 0.135 m below the shoulders, config/path_planner.yaml):
+    # the thesis' eq. 16.7 targets with x and |z| chosen so that P_M,opp and the eq. 16.12 P_M,sid
+    # are all inside the working ranges (tests/test_steering.py checks with nbt_model.reach).
+    p_m_opp: [0.1300, -0.0450, -0.0850,  0.1300, -0.0450, 0.0850,  0.1300, -0.0450, 0.0850,  0.1300, -0.0450, -0.0850]
+    p_m_sid_z: [0.1030, -0.1030, 0.1030, -0.1030]   # eq. 16.13
+    theta_level: 0.01

@@ -1,0 +1,280 @@
+"""Steering controller core (ch. 16): ratio control of the swing-end targets from the body angle.
+
+ROS-free. Foot positions are (4, 3) arrays in the thesis shoulder frames {xx0} (x down,
+y backward, z left), rows in ``nbt_common.LEGS`` order; body angles are (3,) rad about x, y, z
+of {1} (x forward, y left, z up, right-handed: theta_x > 0 lowers the right side).
+
+- ``R_B = -theta_N,m,x / theta_D,x`` (eq. 16.2).
+- ``P_B = P_P + (P_M - P_P) |R_B|`` per axis (eq. 16.3-16.4) for the legs in the swing phase,
+  with ``P_M`` the fall-side target (eq. 16.12-16.13) for the legs on the side the body falls
+  to and the opposite-side target (eq. 16.7) for the others. The thesis prints the signed R_B
+  but states (Fig. 16.9) that P_B moves toward P_M in both fall directions: the sign chooses
+  the side, the magnitude the ratio.
+- ``A_B`` = 1 (stop walk) while |theta_N,m| exceeds theta_D about x or y; 2 (fall avoided)
+  once the body is level again after a stop; 0 otherwise.
+- ``theta_D`` from the foot geometry at the phase shift (eq. 16.10-16.11):
+  :func:`theta_d_from_geometry`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from nbt_common import LEG_PAIRS, LEGS
+from nbt_common.params import param
+from nbt_model.frames import thesis_to_rep
+from nbt_model.geometry import DESCRIPTION
+
+__all__ = [
+    "A_B_NONE",
+    "A_B_STOP_WALK",
+    "A_B_START_WALK",
+    "SteeringInputError",
+    "SteeringParams",
+    "SteeringOutput",
+    "ThetaD",
+    "Steering",
+    "theta_d_from_geometry",
+    "theta_d_from_targets",
+    "foot_in_body_frame",
+    "fall_side_max_positions",
+    "swing_legs",
+]
+
+A_B_NONE = 0
+"""A_B: nothing to report (ch. 7)."""
+A_B_STOP_WALK = 1
+"""A_B: stop the walk, a fall is being avoided (ch. 7)."""
+A_B_START_WALK = 2
+"""A_B: the fall is avoided, the walk may start again (ch. 7)."""
+
+_SWING_PAIR_BY_F_D = {1: "LP2", 2: "LP2", 3: "LP1"}
+"""F_D -> leg pair off the ground (ch. 7: 1 start walk lifts LP2, 2 LP2 swings, 3 LP1 swings)."""
+
+
+class SteeringInputError(ValueError):
+    """An input of the steering controller has the wrong shape or is not finite."""
+
+
+def swing_legs(f_d: int) -> tuple[str, ...]:
+    """Legs off the ground for walk phase ``F_D``; none for 0 (stand, NBT's value)."""
+    pair = _SWING_PAIR_BY_F_D.get(f_d)
+    return LEG_PAIRS[pair] if pair else ()
+
+
+def _left(leg: str) -> bool:
+    return leg[0] == "l"
+
+
+@dataclass(frozen=True)
+class SteeringParams:
+    """Parameters of the steering controller (node ``steering``)."""
+
+    p_m_opp: tuple[float, ...] = param(
+        [0.1256, -0.0450, -0.0895, 0.1256, -0.0450, 0.0895, 0.1256, -0.0450, 0.0895, 0.1256, -0.0450, -0.0895],
+        "P_M for a leg on the side opposite the fall (foot in under the body), per leg in LEGS "
+        "order (lf, rf, lr, rr), x y z in {xx0}",
+        unit="m",
+        length=12,
+        min=-0.2,
+        max=0.2,
+        ref="eq. 16.7",
+    )
+    p_m_sid_z: tuple[float, ...] = param(
+        [0.1030, -0.1030, 0.1030, -0.1030],
+        "z of P_M for a leg on the fall side (foot out to the side), per leg; x follows eq. 16.12 "
+        "from theta_D and the shoulder spacing, y is the opposite-side y",
+        unit="m",
+        length=4,
+        min=-0.2,
+        max=0.2,
+        ref="eq. 16.13",
+    )
+    theta_level: float = param(
+        0.01,
+        "|theta_N,m| about x and y below which the body counts as parallel to the floor "
+        "(A_B = 2 after a stop)",
+        unit="rad",
+        min=0.0,
+        max=0.2,
+        ref="ch. 4.1, Table 5.1 shift 11",
+    )
+
+    def __post_init__(self) -> None:
+        if any(not math.isfinite(v) for v in self.p_m_opp + self.p_m_sid_z):
+            raise ValueError("P_M must be finite")
+
+    @property
+    def p_m_opp_array(self) -> np.ndarray:
+        """P_M,opp as a (4, 3) array [m], eq. 16.7."""
+        return np.asarray(self.p_m_opp, dtype=float).reshape(4, 3)
+
+
+@dataclass(frozen=True)
+class SteeringOutput:
+    """Outputs of the steering controller (ch. 7, Fig. 16.1).
+
+    ``saturated`` is True when |R_B| exceeded 1 and P_B was held at P_M (A_B is 1 then).
+    """
+
+    p_b: np.ndarray
+    t_db: float
+    t_b: float
+    a_b: int
+    r_b: float
+    saturated: bool
+
+
+@dataclass(frozen=True)
+class ThetaD:
+    """theta_D by eq. 16.10-16.11 and its intermediate values."""
+
+    psi_ip: float
+    """Angle of the support line from the y axis of {1} [rad] (eq. 16.10)."""
+    l_foot: float
+    """Distance of the moved foot from the support line [m] (L_LF, eq. 16.10)."""
+    height: float
+    """Mean height of the support shoulders over their feet [m] (eq. 16.11a)."""
+    theta_d1: float
+    """Body angle about the support line that brings the moved foot onto the floor [rad] (eq. 16.11a)."""
+
+    @property
+    def theta_d(self) -> np.ndarray:
+        """theta_D about x, y, z of {1} [rad]: theta_D1 projected on x (eq. 16.11b) and y.
+
+        The thesis gives only the x value; y is the same projection with cos(psi_IP). Turning is
+        not modelled (ch. 2), so z carries the unprojected theta_D1 as an upper bound.
+        """
+        return np.array(
+            [self.theta_d1 * math.sin(self.psi_ip), self.theta_d1 * math.cos(self.psi_ip), self.theta_d1]
+        )
+
+
+def theta_d_from_geometry(p_moved: np.ndarray, p_support_front: np.ndarray, p_support_rear: np.ndarray) -> ThetaD:
+    """theta_D from the feet at the phase shift (eq. 16.10-16.11), positions in {1} [m].
+
+    ``p_moved``: the foot moved in under the body (the thesis' example: LF at P_M,opp);
+    ``p_support_front``/``p_support_rear``: the supporting diagonal (RF and LR). The distance
+    L_LF of the moved foot from the support line is the perpendicular distance in the floor
+    plane (eq. 16.10 evaluates the same triangle with magnitudes of the components);
+    theta_D1 = arcsin(L_LF / h), h the mean foot depth of the support legs (eq. 16.11a);
+    theta_D,x = theta_D1 sin(psi_IP) (eq. 16.11b).
+    """
+    pts = [np.asarray(p, dtype=float).reshape(3) for p in (p_moved, p_support_front, p_support_rear)]
+    if not all(np.all(np.isfinite(p)) for p in pts):
+        raise SteeringInputError("foot positions must be finite")
+    moved, front, rear = pts
+    line = front[:2] - rear[:2]
+    span = float(np.hypot(*line))
+    if span == 0.0:
+        raise SteeringInputError("the support feet coincide in the floor plane")
+    psi_ip = math.atan2(abs(line[0]), abs(line[1]))
+    rel = moved[:2] - rear[:2]
+    l_foot = abs(float(line[0] * rel[1] - line[1] * rel[0])) / span
+    height = (abs(front[2]) + abs(rear[2])) / 2.0
+    if not 0.0 < l_foot <= height:
+        raise SteeringInputError(f"no tilt puts a foot {l_foot:.4f} m from the support line on the floor at height {height:.4f} m")
+    return ThetaD(psi_ip=psi_ip, l_foot=l_foot, height=height, theta_d1=math.asin(l_foot / height))
+
+
+def foot_in_body_frame(leg: str, p: np.ndarray) -> np.ndarray:
+    """A foot position of ``leg`` from {xx0} to {1} (base_link) [m]."""
+    return DESCRIPTION.shoulder_positions[leg] + thesis_to_rep(p)
+
+
+def theta_d_from_targets(moved: tuple[str, np.ndarray], front: tuple[str, np.ndarray], rear: tuple[str, np.ndarray]) -> ThetaD:
+    """:func:`theta_d_from_geometry` for (leg, foot position in {xx0}) pairs.
+
+    The thesis' example (ch. 16): moved = ("lf", P_M,opp,LF eq. 16.7a), front = ("rf", stand
+    end eq. 16.9b), rear = ("lr", stand end eq. 16.9c).
+    """
+    return theta_d_from_geometry(*(foot_in_body_frame(leg, np.asarray(p, dtype=float)) for leg, p in (moved, front, rear)))
+
+
+def fall_side_max_positions(p_m_opp: np.ndarray, p_m_sid_z: np.ndarray, theta_d_x: float) -> np.ndarray:
+    """P_M,sid per leg (4, 3) in {xx0} [m] (eq. 16.12-16.13).
+
+    x: the opposite-side x of the leg on the other side of the same girdle, shortened by
+    2 d tan(theta_D), d half the shoulder spacing of that girdle (d_LF1, L_RR1a of Table A.1:
+    the fall lowers this shoulder by that much, eq. 16.12); y: the opposite-side y;
+    z: ``p_m_sid_z``.
+    """
+    out = np.array(p_m_opp, dtype=float, copy=True)
+    partner = {"lf": "rf", "rf": "lf", "lr": "rr", "rr": "lr"}
+    for i, leg in enumerate(LEGS):
+        d = abs(float(DESCRIPTION.shoulder_positions[leg][1]))
+        out[i, 0] = p_m_opp[LEGS.index(partner[leg]), 0] - 2.0 * d * math.tan(theta_d_x)
+        out[i, 2] = p_m_sid_z[i]
+    return out
+
+
+def _check(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise SteeringInputError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise SteeringInputError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+class Steering:
+    """The steering controller (ch. 16), stepped once per control tick."""
+
+    def __init__(self, params: SteeringParams) -> None:
+        self.params = params
+        self._p_m_opp = params.p_m_opp_array
+        self._p_m_sid_z = np.asarray(params.p_m_sid_z, dtype=float)
+        self._stopped = False
+
+    def reset(self) -> None:
+        """Forget a stop in progress."""
+        self._stopped = False
+
+    def max_positions(self, theta_d_x: float) -> tuple[np.ndarray, np.ndarray]:
+        """(P_M,opp, P_M,sid) as (4, 3) arrays in {xx0} [m] for threshold ``theta_d_x`` (eq. 16.7, 16.13)."""
+        sid = fall_side_max_positions(self._p_m_opp, self._p_m_sid_z, theta_d_x)
+        return self._p_m_opp.copy(), sid
+
+    def step(self, *, p_p: np.ndarray, t_dp: float, t_p: float, theta_nm: np.ndarray, theta_d: np.ndarray, f_d: int) -> SteeringOutput:
+        """Correct the targets P_P of the swinging legs of phase ``f_d`` by the body angle.
+
+        ``theta_nm``, ``theta_d``: (3,) [rad], theta_D > 0 about x and y. Times pass through
+        (t_dB = t_dP, t_B = t_P: the thesis allows the controller to change them, ch. 7, but
+        never does).
+        """
+        p_p = _check("P_P", p_p, (4, 3))
+        theta_nm = _check("theta_N,m", theta_nm, (3,))
+        theta_d = _check("theta_D", theta_d, (3,))
+        for name, t in (("t_dP", t_dp), ("t_P", t_p)):
+            if not math.isfinite(t) or t < 0.0:
+                raise SteeringInputError(f"{name} must be finite and >= 0, got {t}")
+        if theta_d[0] <= 0.0 or theta_d[1] <= 0.0:
+            raise SteeringInputError(f"theta_D about x and y must be > 0, got {theta_d.tolist()}")
+
+        r_b = -theta_nm[0] / theta_d[0]  # eq. 16.2
+        ratio = abs(r_b)
+        saturated = ratio > 1.0
+        ratio = min(ratio, 1.0)
+        falling_left = r_b > 0.0  # theta_x < 0: the left side goes down
+        p_m_opp, p_m_sid = self.max_positions(theta_d[0])
+        p_b = p_p.copy()
+        for leg in swing_legs(f_d):
+            i = LEGS.index(leg)
+            p_m = p_m_sid[i] if _left(leg) == falling_left else p_m_opp[i]
+            p_b[i] = p_p[i] + (p_m - p_p[i]) * ratio  # eq. 16.3-16.4
+
+        exceeded = bool(np.any(np.abs(theta_nm[:2]) > theta_d[:2]))
+        level = bool(np.all(np.abs(theta_nm[:2]) <= self.params.theta_level))
+        if exceeded:
+            self._stopped = True
+            a_b = A_B_STOP_WALK
+        elif self._stopped and level:
+            a_b = A_B_START_WALK
+            if f_d in _SWING_PAIR_BY_F_D:
+                self._stopped = False
+        else:
+            a_b = A_B_NONE
+        return SteeringOutput(p_b=p_b, t_db=float(t_dp), t_b=float(t_p), a_b=a_b, r_b=float(r_b), saturated=saturated)

@@ -1,0 +1,234 @@
+"""Supervisor core (ch. 5, 17): the walk state machine A-F of Fig. 5.3 with the shifts of Table 5.1.
+
+ROS-free, stepped once per control tick t_s. States and outputs:
+
+======  ===========================================  =====  =====
+state   meaning (ch. 5)                              F_D    A_D
+======  ===========================================  =====  =====
+A       start walk: stand, then lift LP2 (Fig. 5.4)  0 / 1  0 / 1
+B       moving legs, LP2 swings                      2      1
+C       leg shift, LP2 put down                      2      1
+D       moving legs, LP1 swings                      3      1
+E       leg shift, LP1 put down                      3      1
+F       steering: stop, level, stand (Fig. 5.4a)     0      0
+======  ===========================================  =====  =====
+
+F_D = 0 (stand in the pose of Fig. 5.4a) is NBT's value for "no walk phase" (the thesis defines
+1-3 only). Shifts (Table 5.1; the numbers of Fig. 5.3's arrows 7-10 follow the order of the
+states they leave):
+
+- 1  A (standing) -> A (lifting): the walk is commanded.
+- 2  A -> B: start-walk period used and LP2 up, LP1 down (touchdown rule).
+- 3  B -> C, 5  D -> E: period used, t_B = t_dB - t_s (ch. 17).
+- 4  C -> D, 6  E -> B: all feet on the ground at their targets (touchdown rule, eq. 17.1).
+- 7  B -> F, 8  C -> F, 9  D -> F, 10  E -> F: A_B = 1, the steering controller cannot correct
+  the fall while walking (ch. 4.1, 16).
+- 11 F -> A: the body is parallel to the floor (A_B = 2) and the feet are in the stand pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from nbt_common import LEG_PAIRS, LEGS
+from nbt_common.params import param
+from nbt_steering.core import A_B_START_WALK, A_B_STOP_WALK, theta_d_from_targets
+from nbt_supervisor.touchdown import RULES, margin_of_error, touchdown
+
+__all__ = ["STATES", "F_D_STAND", "SupervisorInputError", "SupervisorParams", "SupervisorOutput", "Supervisor"]
+
+STATES = "ABCDEF"
+F_D_STAND = 0
+"""F_D while standing (state A before the walk starts, state F); NBT's addition to 1-3."""
+
+_WALK_F_D = {"B": 2, "C": 2, "D": 3, "E": 3}
+_FALL_SHIFT = {"B": 7, "C": 8, "D": 9, "E": 10}
+
+
+class SupervisorInputError(ValueError):
+    """A supervisor input has the wrong shape or value, or is not finite."""
+
+
+@dataclass(frozen=True)
+class SupervisorParams:
+    """Parameters of the supervisor (node ``supervisor``)."""
+
+    t_s: float = param(0.01, "control period", unit="s", min=1e-4, max=1.0, ref="ch. 18")
+    walk: bool = param(True, "command the walk from the start (shift 1)", ref="Table 5.1 shift 1")
+    v_d: float = param(
+        0.1528, "desired walk velocity V_D (step 0.0917 m per 0.6 s phase)", unit="m/s", min=1e-3, max=2.0,
+        ref="eq. 15.7-15.8, eq. 18.1 (corrected)",
+    )
+    touchdown_rule: str = param(
+        "position_or_load", "when C and E end: position (thesis), load, position_and_load, position_or_load",
+        choices=RULES, ref="ch. 17, ch. 20",
+    )
+    e_d_resolution: float = param(
+        0.0061, "joint angle error allowed at touchdown; E_d = tan(this) * straight leg length",
+        unit="rad", min=0.0, max=0.5, ref="eq. 17.1",
+    )
+    e_d_leg_length: float = param(
+        0.1632, "straight leg length l1 + l2 + l3 in E_d (config/nbt_description.yaml kinematics)",
+        unit="m", min=0.0, max=1.0, ref="eq. 17.1",
+    )
+    load_threshold: float = param(
+        1.0, "foot load from which a foot counts as standing (a quarter of the weight is 3.3 N)",
+        unit="N", min=0.0, max=20.0, ref="ch. 17, ch. 20",
+    )
+    theta_d_moved_foot: tuple[float, ...] = param(
+        [0.1256, -0.0450, -0.0895], "LF foot moved in under the body for theta_D, {LF0}",
+        unit="m", length=3, ref="eq. 16.7a, ch. 16 example",
+    )
+    theta_d_support_front: tuple[float, ...] = param(
+        [0.1180, 0.0200, -0.0152], "RF supporting foot (stand end) for theta_D, {RF0}",
+        unit="m", length=3, ref="eq. 16.9b",
+    )
+    theta_d_support_rear: tuple[float, ...] = param(
+        [0.1180, 0.0200, 0.0152], "LR supporting foot (stand end) for theta_D, {LR0}",
+        unit="m", length=3, ref="eq. 16.9c",
+    )
+
+    @property
+    def e_d(self) -> float:
+        """Margin of error E_d [m] (eq. 17.1)."""
+        return margin_of_error(self.e_d_resolution, self.e_d_leg_length)
+
+
+@dataclass(frozen=True)
+class SupervisorOutput:
+    """Outputs of the supervisor (ch. 7, Fig. 17.1); ``shifts``: the Table 5.1 shifts taken this step."""
+
+    state: str
+    a_d: int
+    v_d: float
+    f_d: int
+    theta_d: np.ndarray
+    shifts: tuple[int, ...]
+
+
+def _on_ground(swinging: str | None) -> np.ndarray:
+    """Mask (4,) of the feet expected on the ground while pair ``swinging`` is up."""
+    up = LEG_PAIRS[swinging] if swinging else ()
+    return np.array([leg not in up for leg in LEGS])
+
+
+class Supervisor:
+    """The walk state machine of Fig. 5.3 (Table 5.1), stepped once per control tick."""
+
+    def __init__(self, params: SupervisorParams) -> None:
+        self.params = params
+        geometry = theta_d_from_targets(
+            ("lf", params.theta_d_moved_foot), ("rf", params.theta_d_support_front), ("lr", params.theta_d_support_rear)
+        )
+        self.theta_d_geometry = geometry
+        self._theta_d = geometry.theta_d
+        self._theta_d.setflags(write=False)
+        self.reset()
+
+    @property
+    def theta_d(self) -> np.ndarray:
+        """theta_D about x, y, z of {1} [rad] from the foot geometry (eq. 16.10-16.11)."""
+        return self._theta_d
+
+    def reset(self) -> None:
+        """Back to state A, standing, walk not yet started."""
+        self.state = "A"
+        self._lifting = False
+
+    def _f_d(self) -> int:
+        if self.state == "A":
+            return 1 if self._lifting else F_D_STAND
+        return _WALK_F_D.get(self.state, F_D_STAND)
+
+    def _output(self, shifts: tuple[int, ...]) -> SupervisorOutput:
+        walking = self.state in _WALK_F_D or (self.state == "A" and self._lifting)
+        return SupervisorOutput(
+            state=self.state, a_d=int(walking), v_d=self.params.v_d, f_d=self._f_d(), theta_d=self._theta_d, shifts=shifts,
+        )
+
+    def step(
+        self,
+        t: float,
+        *,
+        a_b: int,
+        p_b: np.ndarray,
+        t_db: float,
+        t_b: float,
+        p_m: np.ndarray,
+        theta_nm: np.ndarray,
+        foot_load: np.ndarray | None = None,
+    ) -> SupervisorOutput:
+        """Take the shifts of Table 5.1 whose conditions hold and return the outputs for the next tick.
+
+        ``t`` [s] is the control time (unused by the shifts, kept for the interface);
+        ``t_db``, ``t_b`` [s]: period and time used in it (from the steering controller);
+        ``p_b``, ``p_m``: (4, 3) targets and measured feet in {xx0} [m]; ``theta_nm`` (3,) [rad];
+        ``foot_load`` (4,) [N], needed by the load-based touchdown rules.
+        """
+        p_b = self._array("P_B", p_b, (4, 3))
+        p_m = self._array("P_m", p_m, (4, 3))
+        self._array("theta_N,m", theta_nm, (3,))
+        if a_b not in (0, 1, 2):
+            raise SupervisorInputError(f"A_B must be 0, 1 or 2, got {a_b!r}")
+        for name, value in (("t", t), ("t_dB", t_db), ("t_B", t_b)):
+            if not math.isfinite(value) or value < 0.0:
+                raise SupervisorInputError(f"{name} must be finite and >= 0, got {value}")
+
+        def arrived(swinging: str | None) -> bool:
+            return touchdown(
+                self.params.touchdown_rule, p_b=p_b, p_m=p_m, e_d=self.params.e_d,
+                expected_on_ground=_on_ground(swinging), foot_load=foot_load,
+                load_threshold=self.params.load_threshold,
+            )
+
+        ticks_used = round(t_b / self.params.t_s)
+        period_used = ticks_used >= round(t_db / self.params.t_s) - 1  # t_B = t_dB - t_s (ch. 17)
+        shifts: list[int] = []
+        shift = self._shift(a_b, period_used, arrived)
+        while shift is not None:
+            shifts.append(shift)
+            # A leg shift whose feet are already down takes no tick of its own, and a restart
+            # (11) starts the walk (1) at once; nothing else chains (a new period must begin).
+            shift = self._shift(a_b, period_used, arrived) if shift in (3, 5, 11) else None
+        return self._output(tuple(shifts))
+
+    def _shift(self, a_b: int, period_used: bool, arrived: Callable[[str | None], bool]) -> int | None:
+        """Take the one shift of Table 5.1 whose condition holds in the current state, if any."""
+        state = self.state
+        if state in _FALL_SHIFT and a_b == A_B_STOP_WALK:
+            self.state = "F"
+            return _FALL_SHIFT[state]
+        if state == "A" and not self._lifting:
+            if self.params.walk:
+                self._lifting = True
+                return 1
+        elif state == "A":
+            if period_used and arrived("LP2"):
+                self.state, self._lifting = "B", False
+                return 2
+        elif state == "B" and period_used:
+            self.state = "C"
+            return 3
+        elif state == "C" and arrived(None):
+            self.state = "D"
+            return 4
+        elif state == "D" and period_used:
+            self.state = "E"
+            return 5
+        elif state == "E" and arrived(None):
+            self.state = "B"
+            return 6
+        elif state == "F" and a_b == A_B_START_WALK and arrived(None):
+            self.state, self._lifting = "A", False
+            return 11
+        return None
+    @staticmethod
+    def _array(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != shape or not np.all(np.isfinite(arr)):
+            raise SupervisorInputError(f"{name} must be a finite array of shape {shape}, got {arr.tolist()}")
+        return arr

@@ -1,0 +1,204 @@
+"""Supervisor (ch. 5, 17): every shift of Table 5.1, the touchdown rules, E_d (eq. 17.1)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from nbt_common.params import CONFIG_DIR, load
+from nbt_planning.path_planner import PathPlannerParams
+from nbt_planning.trajectory_planner import TrajectoryPlannerParams
+from nbt_model.sensor_model import SensorModelParams
+from nbt_supervisor.core import Supervisor, SupervisorInputError, SupervisorParams
+from nbt_supervisor.touchdown import TouchdownInputError, margin_of_error, touchdown
+
+THESIS = load(SupervisorParams, "supervisor", CONFIG_DIR / "thesis" / "supervisor.yaml")
+NBT = load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml")
+T_S = THESIS.t_s
+T_DP = 0.6
+P_B = np.full((4, 3), 0.1)
+ALL_DOWN = np.full(4, 3.3)
+
+
+class Driver:
+    """Feeds one supervisor step by step; remembers the shifts taken."""
+
+    def __init__(self, params: SupervisorParams = THESIS) -> None:
+        self.sup = Supervisor(params)
+        self.t = 0.0
+
+    def step(self, *, t_b: float = 0.0, error: float = 0.0, a_b: int = 0, load=None):
+        p_m = P_B + np.array([error, 0.0, 0.0])
+        out = self.sup.step(self.t, a_b=a_b, p_b=P_B, t_db=T_DP, t_b=t_b, p_m=p_m, theta_nm=np.zeros(3), foot_load=load)
+        self.t += T_S
+        return out
+
+    def walk_to(self, state: str) -> None:
+        """Drive the machine along A -> B -> C -> D -> E until it is in ``state``."""
+        plan = {  # the input that takes each state to the next one, one shift per tick
+            "A": dict(t_b=T_DP - T_S),
+            "B": dict(t_b=T_DP - T_S, error=0.01),
+            "C": dict(),
+            "D": dict(t_b=T_DP - T_S, error=0.01),
+            "E": dict(),
+        }
+        for _ in range(12):
+            if self.sup.state == state:
+                return
+            self.step(**plan[self.sup.state])
+        raise AssertionError(f"never reached {state}")
+
+
+def test_e_d_eq_17_1() -> None:
+    assert THESIS.e_d == pytest.approx(0.001, abs=5e-6)
+    assert margin_of_error(0.0061, 0.0866 + 0.0656 + 0.011) == pytest.approx(0.000996, abs=1e-6)
+
+
+def test_start_state_and_shift_1() -> None:
+    d = Driver()
+    assert d.sup.state == "A"
+    out = d.step()
+    assert out.shifts == (1,) and out.state == "A" and (out.f_d, out.a_d) == (1, 1)
+    np.testing.assert_array_equal(out.theta_d, d.sup.theta_d)
+
+
+def test_no_walk_commanded_stays_standing() -> None:
+    d = Driver(dataclasses.replace(THESIS, walk=False))
+    for _ in range(5):
+        out = d.step(t_b=T_DP)
+    assert (out.state, out.f_d, out.a_d, out.shifts) == ("A", 0, 0, ())
+
+
+def test_shift_2_needs_period_used_and_lp2_up() -> None:
+    d = Driver()
+    d.step()
+    assert d.step(t_b=T_DP - 2 * T_S).shifts == ()  # period not used
+    assert d.step(t_b=T_DP - T_S, error=0.002).shifts == ()  # feet not at the start-walk targets
+    out = d.step(t_b=T_DP - T_S)
+    assert out.shifts == (2,) and (out.state, out.f_d) == ("B", 2)
+
+
+def test_shifts_3_to_6_walk_cycle() -> None:
+    d = Driver()
+    d.walk_to("B")
+    assert d.step(t_b=T_DP - 2 * T_S).state == "B"
+    out = d.step(t_b=T_DP - T_S, error=0.002)  # period used, feet still off the target
+    assert out.shifts == (3,) and (out.state, out.f_d) == ("C", 2)
+    assert d.step(t_b=T_DP, error=0.002).state == "C"  # thesis rule waits for the position
+    out = d.step(t_b=T_DP)
+    assert out.shifts == (4,) and (out.state, out.f_d) == ("D", 3)
+    out = d.step(t_b=T_DP - T_S, error=0.002)
+    assert out.shifts == (5,) and (out.state, out.f_d) == ("E", 3)
+    out = d.step(t_b=0.0)
+    assert out.shifts == (6,) and (out.state, out.f_d) == ("B", 2)
+
+
+def test_leg_shift_with_feet_down_takes_no_tick() -> None:
+    """B -> C -> D in one tick when the feet are at P_B as the period ends (F_D every t_dP)."""
+    d = Driver()
+    d.walk_to("B")
+    out = d.step(t_b=T_DP - T_S)
+    assert out.shifts == (3, 4) and out.state == "D"
+    out = d.step(t_b=T_DP - T_S)
+    assert out.shifts == (5, 6) and out.state == "B"
+
+
+@pytest.mark.parametrize(("state", "shift"), [("B", 7), ("C", 8), ("D", 9), ("E", 10)])
+def test_shifts_7_to_10_fall_to_f(state: str, shift: int) -> None:
+    d = Driver()
+    d.walk_to(state)
+    out = d.step(a_b=1, t_b=0.1, error=0.01)
+    assert out.shifts == (shift,) and (out.state, out.f_d, out.a_d) == ("F", 0, 0)
+
+
+def test_shift_11_restarts_through_a() -> None:
+    d = Driver()
+    d.walk_to("B")
+    d.step(a_b=1)
+    assert d.step(a_b=0).state == "F"  # body still tilted
+    assert d.step(a_b=2, error=0.002).state == "F"  # level, feet not yet in the stand pose
+    out = d.step(a_b=2)
+    assert out.shifts == (11, 1) and (out.state, out.f_d, out.a_d) == ("A", 1, 1)
+
+
+def test_a_has_no_fall_shift() -> None:
+    """Table 5.1 lists no shift A -> F: the start walk is not interrupted."""
+    d = Driver()
+    d.step()
+    assert d.step(a_b=1).state == "A"
+
+
+def test_load_rule_ignores_position_noise() -> None:
+    params = dataclasses.replace(THESIS, touchdown_rule="position_or_load")
+    d = Driver(params)
+    d.step()
+    lp2_up = np.array([0.0, 6.6, 6.6, 0.0])
+    out = d.step(t_b=T_DP - T_S, error=0.02, load=lp2_up)
+    assert out.shifts == (2,)
+    out = d.step(t_b=T_DP - T_S, error=0.02, load=ALL_DOWN)
+    assert out.shifts == (3, 4)
+
+
+@pytest.mark.parametrize(
+    ("rule", "error", "load", "expected"),
+    [
+        ("position", 0.0, None, True),
+        ("position", 0.002, ALL_DOWN, False),
+        ("load", 0.02, ALL_DOWN, True),
+        ("load", 0.0, np.array([3.3, 3.3, 3.3, 0.0]), False),
+        ("position_and_load", 0.0, ALL_DOWN, True),
+        ("position_and_load", 0.002, ALL_DOWN, False),
+        ("position_and_load", 0.0, np.zeros(4), False),
+        ("position_or_load", 0.002, ALL_DOWN, True),
+        ("position_or_load", 0.0, np.zeros(4), True),
+        ("position_or_load", 0.002, np.zeros(4), False),
+    ],
+)
+def test_touchdown_rules(rule: str, error: float, load, expected: bool) -> None:
+    got = touchdown(rule, p_b=P_B, p_m=P_B + error, e_d=0.001, expected_on_ground=np.ones(4, bool),
+                    foot_load=load, load_threshold=1.0)
+    assert got is expected
+
+
+def test_touchdown_needs_load_for_load_rules() -> None:
+    with pytest.raises(TouchdownInputError, match="foot load"):
+        touchdown("load", p_b=P_B, p_m=P_B, e_d=0.001, expected_on_ground=np.ones(4, bool), foot_load=None,
+                  load_threshold=1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [dict(a_b=3), dict(p_b=np.zeros((4, 2))), dict(p_m=np.full((4, 3), np.nan)), dict(t_b=-0.1), dict(t_db=np.inf)],
+)
+def test_bad_input_raises(kwargs: dict) -> None:
+    args = dict(a_b=0, p_b=P_B, t_db=T_DP, t_b=0.0, p_m=P_B, theta_nm=np.zeros(3))
+    args.update(kwargs)
+    with pytest.raises(SupervisorInputError):
+        Supervisor(THESIS).step(0.0, **args)
+
+
+def test_reset_returns_to_a() -> None:
+    d = Driver()
+    d.walk_to("D")
+    d.sup.reset()
+    assert d.sup.state == "A" and d.step().shifts == (1,)
+
+
+@pytest.mark.parametrize("folder", [CONFIG_DIR, CONFIG_DIR / "thesis"], ids=["nbt", "thesis"])
+def test_control_period_agrees_across_nodes(folder) -> None:
+    periods = {
+        load(SupervisorParams, "supervisor", folder / "supervisor.yaml").t_s,
+        load(PathPlannerParams, "path_planner", folder / "path_planner.yaml").t_s,
+        load(TrajectoryPlannerParams, "trajectory_planner", folder / "trajectory_planner.yaml").t_s,
+        load(SensorModelParams, "sensor_model", folder / "sensor_model.yaml").t_s,
+    }
+    assert len(periods) == 1
+
+
+def test_e_d_leg_length_is_the_description_leg() -> None:
+    from nbt_model.geometry import DESCRIPTION
+
+    for params in (THESIS, NBT):
+        assert params.e_d_leg_length == pytest.approx(DESCRIPTION.l1 + DESCRIPTION.l2 + DESCRIPTION.l3)

@@ -1,0 +1,12 @@
+# Sensor model (thesis ch. 13) and the plant of the closed-loop simulation (ch. 18), NBT's
+# defaults. Thesis values: config/thesis/sensor_model.yaml.
+sensor_model:
+  ros__parameters:
+    t_s: 0.01                 # 100 Hz; same in every control node
+    g: 9.81                   # eq. 13.2
+    eq_13_7: multiply         # DIGEST erratum 8 (docs/blocks/sensor_model.md)
+thesis_sim:
+  ros__parameters:
+    pendulum_joints: commanded  # the noise is on the feedback, not on the robot's real angles
+    support_from: load          # the feet on the ground support the body (four at a leg shift)
+    contact_tolerance: 0.001    # m, E_d of eq. 17.1

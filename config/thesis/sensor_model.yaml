@@ -1,0 +1,11 @@
+# Sensor model (thesis ch. 13) and the plant of the closed-loop simulation (ch. 18), thesis values.
+sensor_model:
+  ros__parameters:
+    t_s: 0.1                  # ch. 18: 10 Hz
+    g: 9.81                   # eq. 13.2
+    eq_13_7: multiply         # DIGEST erratum 8: decided by Fig. 18.2 (docs/blocks/sensor_model.md)
+thesis_sim:
+  ros__parameters:
+    pendulum_joints: measured # Fig. 18.1: the sensor block computes the CM from the obtained (noisy) angles
+    support_from: f_d         # ch. 13: the supporting pair is the stance pair of the walk phase
+    contact_tolerance: 0.001  # m, E_d of eq. 17.1

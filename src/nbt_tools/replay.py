@@ -110,14 +110,17 @@ class Replayer:
         self.skipped = tuple(skipped)
         self._clock = self.node.create_publisher(Clock, graph.CLOCK.name, graph.CLOCK.qos) if publish_clock else None
 
-    def wait_for_subscribers(self, timeout_s: float) -> bool:
-        """Wait until some publisher has matched a subscriber, at most ``timeout_s``; True if so."""
+    def wait_for_subscribers(self, timeout_s: float, every: bool = False) -> bool:
+        """Wait at most ``timeout_s`` until some publisher (``every``: each one, /clock included)
+        has matched a subscriber; True if so."""
+        publishers = [*self._publishers.values(), *([self._clock] if self._clock is not None else [])]
+        matched = all if every else any
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if any(p.get_subscription_count() > 0 for p in self._publishers.values()):
-                return True
+        while not matched(p.get_subscription_count() > 0 for p in publishers):
+            if time.monotonic() >= deadline:
+                return False
             time.sleep(0.01)
-        return False
+        return True
 
     def play(self, should_stop: Callable[[], bool] = lambda: False) -> ReplayStats:
         """Publish every message once, paced to ``rate`` times the recorded timing."""

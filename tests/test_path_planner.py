@@ -5,12 +5,14 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import yaml
 import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nbt_common.params import CONFIG_DIR, ConfigError, load
 from nbt_planning.errors import PlanningInputError
-from nbt_planning.path_planner import PathPlanner, PathPlannerParams, targets
+from nbt_planning.path_planner import PathPlanner, PathPlannerParams, targets, tick_time
 
 THESIS = CONFIG_DIR / "thesis" / "path_planner.yaml"
 TABLE_15_1 = CONFIG_DIR / "thesis" / "path_planner_table_15_1.yaml"
@@ -164,3 +166,22 @@ def test_shared_gait_parameters_agree_across_node_files(directory) -> None:
     assert len(set(t_s.values())) == 1, t_s
     lift = _node_values(directory, "lift_m")
     assert len(lift) >= 2 and len(set(lift.values())) == 1, lift
+
+
+@settings(max_examples=200)
+@given(phases=st.lists(st.tuples(st.sampled_from([0, 1, 2, 3]), st.integers(1, 15)), min_size=1, max_size=8),
+       overrun=st.sampled_from(["wrap", "hold"]))
+def test_timer_is_ticks_since_the_period_start(phases, overrun) -> None:
+    """t_P = k t_s with k the ticks since F_D last changed, wrapped after n (wrap) or capped at n (hold)."""
+    params = dataclasses.replace(thesis_params(), timer_overrun=overrun)
+    planner, n, tick, previous = PathPlanner(params), 6, 0, None
+    for f_d, length in phases:
+        k = 0 if f_d != previous else k + 1
+        for _ in range(length):
+            plan = planner.step(tick / 10, a_d=0, v_d=0.0, f_d=f_d)
+            expected = k % (n + 1) if overrun == "wrap" else min(k, n)
+            assert plan.t_p == tick_time(expected, params.t_s)
+            assert 0.0 <= plan.t_p <= plan.t_dp
+            k, tick = k + 1, tick + 1
+        k -= 1
+        previous = f_d

@@ -290,3 +290,18 @@ def test_static_stance_torques_match_pybullet_motors(dyn):
     front = ("lf", "rf")
     assert sum(split.loads[leg] for leg in front) == pytest.approx(sum(normal[leg] for leg in front), rel=5e-3)
     assert max(abs(split.loads[leg] - normal[leg]) for leg in LEGS) < 0.5
+
+
+def test_split_follows_the_body_tilt(dyn):
+    """Pitching the body nose-down moves the CM forward over the feet: front legs load up."""
+    q = {}
+    for leg in LEGS:
+        q.update(_leg_q(leg, kinematics.inverse(leg, [0.135, 0.0, 0.0])))
+    level = dyn.weight_split(LEGS, q)
+    pitch = 0.2
+    nose_down = np.array([[math.cos(pitch), 0, math.sin(pitch)], [0, 1, 0], [-math.sin(pitch), 0, math.cos(pitch)]])
+    tilted = dyn.weight_split(LEGS, q, nose_down)
+    assert tilted.loads["lf"] > level.loads["lf"] and tilted.loads["lr"] < level.loads["lr"]
+    assert sum(tilted.loads.values()) == pytest.approx(TOTAL_MASS_KG * G, rel=1e-12)
+    torques, split = dyn.stance_torques(LEGS, q, base_orientation=nose_down)
+    assert split == tilted

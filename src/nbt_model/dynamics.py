@@ -261,12 +261,21 @@ class RobotDynamics:
         ``point`` [m, base_link] is a point fixed to the lower leg (default: the foot point),
         e.g. the contact point at the bottom of the foot sphere.
         """
-        q = self._configuration(q_joints, base_orientation)
-        frame = self._foot_frame.get(leg)
-        if frame is None:
+        self._check_leg(leg)
+        self._update_jacobians(self._configuration(q_joints, base_orientation))
+        return self._point_jacobian(leg, point)
+
+    def _check_leg(self, leg: str) -> None:
+        if leg not in self._foot_frame:
             raise DynamicsError(f"unknown leg {leg!r}; expected one of {LEGS}")
-        pinocchio.computeJointJacobians(self.model, self._data, q)
+
+    def _update_jacobians(self, config: np.ndarray) -> None:
+        pinocchio.computeJointJacobians(self.model, self._data, config)
         pinocchio.updateFramePlacements(self.model, self._data)
+
+    def _point_jacobian(self, leg: str, point: ArrayLike | None) -> np.ndarray:
+        """The point Jacobian of ``leg`` after :meth:`_update_jacobians`."""
+        frame = self._foot_frame[leg]
         jac = pinocchio.getFrameJacobian(self.model, self._data, frame, pinocchio.LOCAL_WORLD_ALIGNED)
         cols = self._leg_v[leg]
         linear, angular = jac[:3, cols], jac[3:, cols]
@@ -275,11 +284,28 @@ class RobotDynamics:
         p = np.asarray(point, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise DynamicsError(f"point={point!r}: expected 3 finite numbers")
-        foot = self._data.oMf[frame]
-        lever = self._data.oMi[1].rotation @ p + self._data.oMi[1].translation - foot.translation
+        base = self._data.oMi[1]
+        lever = base.rotation @ p + base.translation - self._data.oMf[frame].translation
         return linear - np.cross(lever, angular.T).T  # v_p = v_f + omega x (p - p_f)
 
     # -- dynamics ---------------------------------------------------------------------------
+    def _torques(
+        self,
+        config: np.ndarray,
+        qd: Mapping[str, float] | ArrayLike | None,
+        qdd: Mapping[str, float] | ArrayLike | None,
+        foot_forces: Mapping[str, tuple[np.ndarray, ArrayLike | None]],
+    ) -> dict[str, np.ndarray]:
+        """Leg torques of eq. 11.5 for every leg, minus J^T F for ``foot_forces``
+        (leg -> (force [N, world], point [m, base_link] or None))."""
+        tau = pinocchio.rnea(self.model, self._data, config, self._velocity(qd, "qd"), self._velocity(qdd, "qdd"))
+        out = {leg: np.array(tau[self._leg_v[leg]]) for leg in LEGS}
+        if foot_forces:
+            self._update_jacobians(config)
+            for leg, (force, point) in foot_forces.items():
+                out[leg] -= self._point_jacobian(leg, point).T @ force
+        return out
+
     def leg_torques(
         self,
         leg: str,
@@ -299,17 +325,22 @@ class RobotDynamics:
         other joints enter only through their own legs, so pass the full vectors if you have
         them. ``base_orientation`` sets the direction of gravity in the body.
         """
-        if leg not in LEGS:
-            raise DynamicsError(f"unknown leg {leg!r}; expected one of {LEGS}")
-        config = self._configuration(q, base_orientation)
-        tau = pinocchio.rnea(self.model, self._data, config, self._velocity(qd, "qd"), self._velocity(qdd, "qdd"))
-        out = np.array(tau[self._leg_v[leg]])
+        self._check_leg(leg)
+        forces = {}
         if foot_force is not None:
             force = np.asarray(foot_force, dtype=float)
             if force.shape != (3,) or not np.all(np.isfinite(force)):
                 raise DynamicsError(f"foot_force={foot_force!r}: expected 3 finite numbers")
-            out -= self.foot_jacobian(leg, q, contact_point, base_orientation).T @ force
-        return out
+            forces[leg] = (force, contact_point)
+        return self._torques(self._configuration(q, base_orientation), qd, qdd, forces)[leg]
+
+    def _split(self, support_legs: Iterable[str], config: np.ndarray) -> WeightSplit:
+        """The split with the base at the origin in the configuration's orientation, so that
+        positions come out in world axes."""
+        cm = pinocchio.centerOfMass(self.model, self._data, config)  # also updates oMi
+        pinocchio.updateFramePlacements(self.model, self._data)
+        feet = {leg: self._data.oMf[f].translation for leg, f in self._foot_frame.items()}
+        return weight_split(support_legs, cm, feet, self.total_mass * self.gravity)
 
     def weight_split(
         self,
@@ -319,10 +350,7 @@ class RobotDynamics:
     ) -> WeightSplit:
         """:func:`weight_split` of m g with the CM and feet of ``q_joints``, horizontal in the
         world (positions rotated by ``base_orientation``)."""
-        rot = _rotation(base_orientation)
-        cm = rot @ self.centre_of_mass(q_joints)
-        feet = {leg: rot @ p for leg, p in self.foot_positions(q_joints).items()}
-        return weight_split(support_legs, cm, feet, self.total_mass * self.gravity)
+        return self._split(support_legs, self._configuration(q_joints, base_orientation))
 
     def stance_torques(
         self,
@@ -339,13 +367,8 @@ class RobotDynamics:
         through tau = ... - J^T F (eq. 11.5); swing legs carry no load. Returns the torques per
         leg (LEGS order) and the split used.
         """
-        split = self.weight_split(support_legs, q, base_orientation)
-        torques = {
-            leg: self.leg_torques(
-                leg, q, qd, qdd,
-                None if leg not in split.loads else np.array([0.0, 0.0, split.loads[leg]]),
-                base_orientation=base_orientation,
-            )
-            for leg in LEGS
-        }
+        config = self._configuration(q, base_orientation)
+        split = self._split(support_legs, config)
+        forces = {leg: (np.array([0.0, 0.0, load]), None) for leg, load in split.loads.items()}
+        torques = self._torques(config, qd, qdd, forces)
         return torques, split

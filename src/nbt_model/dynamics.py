@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from nbt_common import LEGS
 from nbt_model.geometry import joint_names
-from nbt_model.urdf_gen import JOINT_NAMES, URDF_PATH
+from nbt_model.urdf_gen import GRAVITY, JOINT_NAMES, URDF_PATH
 
 __all__ = [
     "DynamicsError",
@@ -170,10 +170,11 @@ class RobotDynamics:
     Not thread-safe (one scratch data per instance): give each thread its own instance.
     """
 
-    def __init__(self, urdf_path: Path | str = URDF_PATH, gravity: float | None = None) -> None:
+    def __init__(self, urdf_path: Path | str = URDF_PATH, gravity: float = GRAVITY) -> None:
+        if not (math.isfinite(gravity) and gravity > 0.0):
+            raise DynamicsError(f"gravity={gravity!r}: expected a positive finite number")
         self.model = pinocchio.buildModelFromUrdf(str(urdf_path), pinocchio.JointModelFreeFlyer())
-        if gravity is not None:
-            self.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        self.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
         self._data = self.model.createData()
         self.joint_names: tuple[str, ...] = JOINT_NAMES
         missing = [n for n in JOINT_NAMES if not self.model.existJointName(n)]

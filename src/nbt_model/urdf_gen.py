@@ -38,6 +38,7 @@ __all__ = [
     "URDF_PATH",
     "BODY_JOINT_NAMES",
     "JOINT_NAMES",
+    "GRAVITY",
     "Inertial",
     "Shape",
     "Link",
@@ -156,6 +157,10 @@ def read_description(path: Path | str = DESCRIPTION_PATH) -> dict[str, Any]:
     """The raw description mapping (nbt_model.geometry validates the kinematic part)."""
     with Path(path).open(encoding="utf-8") as f:
         return yaml.safe_load(f)
+
+
+GRAVITY: float = float(read_description()["gravity"])
+"""g [m/s^2] of the description, shared by the model and the simulator."""
 
 
 def _vec(*v: float) -> tuple[float, float, float]:

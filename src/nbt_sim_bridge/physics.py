@@ -29,7 +29,7 @@ import pybullet_data
 from pybullet_utils import bullet_client
 
 from nbt_common import LEGS
-from nbt_model.urdf_gen import JOINT_NAMES, URDF_PATH
+from nbt_model.urdf_gen import GRAVITY, JOINT_NAMES, URDF_PATH
 
 __all__ = [
     "URDF_PATH",
@@ -133,7 +133,6 @@ class _JointInfo:
     velocity: float
     axis_local: np.ndarray
     parent_link: int
-    child_link: int
 
 
 class PhysicsWorld:
@@ -144,7 +143,7 @@ class PhysicsWorld:
         time_step: physics step [s].
         gui: open the PyBullet GUI instead of a headless DIRECT client.
         seed: seed of the measurement noise generator.
-        gravity: standard gravity [m/s^2].
+        gravity: g [m/s^2] (default: the description's).
         solver_iterations: constraint solver iterations per step.
         position_gain_per_s: position-control stiffness; PyBullet's positionGain is this times
             ``time_step`` (0.3 at 240 Hz tracks a trot, platform notes).
@@ -161,7 +160,7 @@ class PhysicsWorld:
         time_step: float = 1.0 / 240.0,
         gui: bool = False,
         seed: int = 0,
-        gravity: float = 9.81,
+        gravity: float = GRAVITY,
         solver_iterations: int = 50,
         position_gain_per_s: float = 72.0,
         velocity_gain: float = 1.0,
@@ -205,7 +204,7 @@ class PhysicsWorld:
             self._links[info[12].decode()] = j
             if info[2] == pybullet.JOINT_REVOLUTE:
                 self._joints[info[1].decode()] = _JointInfo(
-                    j, info[8], info[9], info[10], info[11], np.array(info[13], dtype=float), info[16], j
+                    j, info[8], info[9], info[10], info[11], np.array(info[13], dtype=float), info[16]
                 )
         missing = [n for n in JOINT_NAMES if n not in self._joints]
         if missing:
@@ -373,10 +372,10 @@ class PhysicsWorld:
         c = self._client
         for name, tau in self._feedforward.items():
             info = self._joints[name]
-            orientation = c.getLinkState(self._robot, info.child_link, computeForwardKinematics=1)[5]
+            orientation = c.getLinkState(self._robot, info.index, computeForwardKinematics=1)[5]
             rot = np.array(c.getMatrixFromQuaternion(orientation)).reshape(3, 3)
             torque = tau * (rot @ info.axis_local)
-            c.applyExternalTorque(self._robot, info.child_link, torque.tolist(), pybullet.WORLD_FRAME)
+            c.applyExternalTorque(self._robot, info.index, torque.tolist(), pybullet.WORLD_FRAME)
             c.applyExternalTorque(self._robot, info.parent_link, (-torque).tolist(), pybullet.WORLD_FRAME)
 
     # -- measurements -----------------------------------------------------------------------

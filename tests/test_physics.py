@@ -205,3 +205,15 @@ def test_body_on_the_floor_is_detected():
         world.reset(folded, base_height=0.06)
         world.step(RATE_HZ)
         assert world.body_touches_floor()
+
+
+def test_contact_settings_come_from_the_urdf():
+    with PhysicsWorld() as world:
+        c, robot = world.client, world.robot_id
+        links = {c.getJointInfo(robot, j)[12].decode(): j for j in range(c.getNumJoints(robot))}
+        for leg in LEGS:
+            info = c.getDynamicsInfo(robot, links[f"{leg}_lower_leg"])
+            assert (info[1], info[5]) == (0.9, 0.0)  # foot.lateral_friction, contact.foot_restitution
+        assert world.foot_radius == 0.005
+        with pytest.raises(JointTargetOutOfRange):
+            world.reset({"lf_knee_joint": 2.0})

@@ -305,3 +305,33 @@ def test_split_follows_the_body_tilt(dyn):
     assert sum(tilted.loads.values()) == pytest.approx(TOTAL_MASS_KG * G, rel=1e-12)
     torques, split = dyn.stance_torques(LEGS, q, base_orientation=nose_down)
     assert split == tilted
+
+
+@pytest.mark.physics
+def test_leg_torques_match_pybullet_inverse_dynamics(dyn):
+    """Eq. 11.5 with velocities and accelerations vs PyBullet's own inverse dynamics (base fixed)."""
+    import pybullet
+    from pybullet_utils import bullet_client
+
+    from nbt_model.urdf_gen import URDF_PATH
+
+    client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+    try:
+        client.setGravity(0.0, 0.0, -G)
+        robot = client.loadURDF(str(URDF_PATH), useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        revolute = [client.getJointInfo(robot, j)[1].decode() for j in range(client.getNumJoints(robot))
+                    if client.getJointInfo(robot, j)[2] == pybullet.JOINT_REVOLUTE]
+        rng = np.random.default_rng(17)
+        worst = 0.0
+        for _ in range(20):
+            q, qd, qdd = _random_angles(rng), {}, {}
+            for name in JOINT_NAMES:
+                qd[name], qdd[name] = rng.normal(scale=3.0), rng.normal(scale=30.0)
+            tau_bullet = dict(zip(revolute, client.calculateInverseDynamics(
+                robot, [q[n] for n in revolute], [qd[n] for n in revolute], [qdd[n] for n in revolute])))
+            for leg in LEGS:
+                expected = [tau_bullet[n] for n in joint_names(leg)]
+                worst = max(worst, float(np.max(np.abs(dyn.leg_torques(leg, q, qd, qdd) - expected))))
+        assert worst < 1e-12  # measured 3e-17 N m
+    finally:
+        client.disconnect()

@@ -1,0 +1,154 @@
+"""Entry-point helper shared by every NBT node: arguments, parameters, context, spin, shutdown.
+
+A node is a plain class (an ``rclpy.node.Node`` subclass) built as
+``NodeClass(params, context=..., options=...)``: the context is given from outside, so several
+nodes can share one process and one executor (composed mode, :func:`spin_nodes`). Each node
+module's ``main(argv=None)`` is ``return run(NodeClass, argv)``.
+
+Command line (before an optional ``--ros-args`` tail, which goes to rclpy)::
+
+    --params-file PATH   ROS 2 params file; repeatable, later files override; default
+                         config/<node_name>.yaml
+    --use-sim-time {true,false}   follow /clock (default true)
+
+Invalid configuration: one line on stderr naming file, key and value, exit code 2, before any
+ROS resource is created. SIGINT and SIGTERM: clean shutdown, exit code 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from nbt_common.params import CONFIG_DIR, exit_on_config_error, load
+
+__all__ = ["NodeFactory", "RateLimitedLog", "parse_args", "node_kwargs", "run", "spin_nodes"]
+
+
+class NodeFactory(Protocol):
+    """What :func:`run` needs from a node class."""
+
+    NODE_NAME: str
+    PARAMS: type
+
+    def __call__(self, params: Any, *, context: Context, options: argparse.Namespace) -> Node: ...
+
+
+def _bool(text: str) -> bool:
+    if text.lower() in ("true", "1", "yes"):
+        return True
+    if text.lower() in ("false", "0", "no"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+
+def parse_args(factory: NodeFactory, argv: Sequence[str] | None) -> tuple[argparse.Namespace, list[str]]:
+    """Split ``argv`` into the node's options and the ``--ros-args`` tail."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
+    parser = argparse.ArgumentParser(prog=factory.NODE_NAME, description=factory.__doc__)
+    parser.add_argument("--params-file", action="append", type=Path, default=None,
+                        help=f"ROS 2 params file (repeatable; default config/{factory.NODE_NAME}.yaml)")
+    parser.add_argument("--use-sim-time", type=_bool, default=True, help="follow /clock")
+    add = getattr(factory, "add_arguments", None)
+    if add is not None:
+        add(parser)
+    options = parser.parse_args(argv)
+    if options.params_file is None:
+        options.params_file = [CONFIG_DIR / f"{factory.NODE_NAME}.yaml"]
+    return options, ros_args
+
+
+def load_params(factory: NodeFactory, options: argparse.Namespace) -> Any:
+    """The node's validated parameter set; exit code 2 with one line on stderr when invalid."""
+    with exit_on_config_error(factory.NODE_NAME):
+        return load(factory.PARAMS, factory.NODE_NAME, *options.params_file)
+
+
+def node_kwargs(factory: NodeFactory, context: Context, options: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments for ``Node.__init__`` common to every NBT node."""
+    return dict(
+        node_name=factory.NODE_NAME,
+        context=context,
+        parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, options.use_sim_time)],
+    )
+
+
+def spin_nodes(nodes: Sequence[Node], context: Context) -> None:
+    """Spin nodes on one executor until the context shuts down (SIGINT, SIGTERM or a node)."""
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+
+
+def run(factory: NodeFactory, argv: Sequence[str] | None = None) -> int:
+    """Parse, load parameters, start the node on a private context, spin, shut down cleanly."""
+    options, ros_args = parse_args(factory, argv)
+    params = load_params(factory, options)
+    context = Context()
+    rclpy.init(args=["nbt", *ros_args], context=context)
+    # Set explicitly: a process started in the background may inherit SIGINT ignored.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: context.try_shutdown())
+    node = None
+    try:
+        node = factory(params, context=context, options=options)
+        spin_nodes([node], context)
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        context.try_shutdown()
+    return 0
+
+
+@dataclass
+class RateLimitedLog:
+    """Log each kind of rejection at once, then at most once per ``interval_s`` with a count.
+
+    ``warn`` is the logging function (e.g. ``node.get_logger().warning``); ``clock`` returns
+    seconds (wall time by default, so a stalled sim cannot flood the log either).
+    """
+
+    warn: Callable[[str], Any]
+    interval_s: float = 2.0
+    clock: Callable[[], float] = time.monotonic
+    counts: dict[str, int] = field(default_factory=dict)
+    _last: dict[str, float] = field(default_factory=dict)
+    _suppressed: dict[str, int] = field(default_factory=dict)
+
+    def __call__(self, kind: str, message: str) -> None:
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        now = self.clock()
+        last = self._last.get(kind)
+        if last is not None and now - last < self.interval_s:
+            self._suppressed[kind] = self._suppressed.get(kind, 0) + 1
+            return
+        suppressed = self._suppressed.pop(kind, 0)
+        extra = f" ({suppressed} more since last report)" if suppressed else ""
+        self.warn(f"rejected [{kind}]: {message}{extra}")
+        self._last[kind] = now

@@ -1,0 +1,170 @@
+"""Every topic of the NBT graph: name, message type, QoS, producer and consumers (Fig. 7.1).
+
+The one place where the block diagram is wired. Nodes, launch scripts, drivers and tests take
+names, types and QoS from here; docs/interfaces.md documents the same table for people.
+
+QoS by data kind:
+
+- ``TICK_QOS`` for every per-tick signal of the lockstep protocol (controller signals, sensors,
+  joint commands): reliable, transient_local, keep_last ``TICK_DEPTH``. Each producer publishes
+  exactly once per control tick; consumers pair ticks by per-topic arrival order, so nothing may
+  be lost: reliable delivery, a queue deep enough to buffer a slow consumer, and transient_local
+  so that messages published before a subscriber matched reach it at start-up.
+- ``LATCHED_QOS`` for state that changes rarely and must reach late joiners
+  (/robot_description, /nbt/supervisor_state): reliable, transient_local, depth 1.
+- ``CLOCK_QOS`` for /clock: rclpy's own time source subscribes best effort, depth 1; a reliable
+  publisher is compatible with it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from geometry_msgs.msg import Vector3, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64, String, UInt8
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from nbt_common import LEGS
+
+__all__ = [
+    "TICK_DEPTH",
+    "TICK_QOS",
+    "LATCHED_QOS",
+    "CLOCK_QOS",
+    "Topic",
+    "A_D",
+    "V_D",
+    "F_D",
+    "THETA_D",
+    "A_B",
+    "P_P",
+    "P_B",
+    "P_T",
+    "P_M",
+    "BODY_ANGLE",
+    "SUPERVISOR_STATE",
+    "JOINT_COMMANDS",
+    "JOINT_STATES",
+    "IMU",
+    "FOOT_LOAD",
+    "ODOM",
+    "CLOCK",
+    "ROBOT_DESCRIPTION",
+    "ALL_TOPICS",
+    "DRIVER",
+    "ODOM_FRAME",
+    "BASE_FRAME",
+    "IMU_FRAME",
+    "shoulder_frame",
+    "foot_frame",
+]
+
+TICK_DEPTH = 100
+"""Queue depth of per-tick topics: ticks a consumer may lag behind before messages drop."""
+
+TICK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=TICK_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+ODOM_FRAME = "odom"
+BASE_FRAME = "base_link"
+IMU_FRAME = "base_link"
+"""The IMU is taken at the body centre, axes of base_link (thesis {1})."""
+
+
+def shoulder_frame(leg: str) -> str:
+    """Frame of a foot signal's translation: on the theta1 axis, base_link's axes (REP 103)."""
+    return f"{leg}_shoulder"
+
+
+def foot_frame(leg: str) -> str:
+    """Frame of a foot's contact wrench."""
+    return f"{leg}_foot"
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One edge of the block diagram."""
+
+    name: str
+    type: type
+    qos: QoSProfile
+    producer: str
+    consumers: tuple[str, ...]
+    signal: str
+    """Thesis signal and unit carried."""
+    stamped: bool
+    """True when ``header.stamp`` identifies the control tick t_k."""
+
+
+def _t(name: str, typ: type, producer: str, consumers: tuple[str, ...], signal: str,
+       stamped: bool = False, qos: QoSProfile = TICK_QOS) -> Topic:
+    return Topic(name, typ, qos, producer, consumers, signal, stamped)
+
+
+A_D = _t("/nbt/a_d", UInt8, "supervisor", ("path_planner",), "A_D: 1 start walk, 0 else")
+V_D = _t("/nbt/v_d", Float64, "supervisor", ("path_planner",), "V_D, desired walk velocity [m/s]")
+F_D = _t("/nbt/f_d", UInt8, "supervisor", ("path_planner", "trajectory_planner"),
+         "F_D: 0 stand (NBT), 1 start walk, 2 LP2 swings, 3 LP1 swings")
+THETA_D = _t("/nbt/theta_d", Vector3, "supervisor", ("steering",),
+             "theta_D, body-angle threshold about x, y, z of {1} [rad]")
+A_B = _t("/nbt/a_b", UInt8, "steering", ("supervisor",),
+         "A_B: 0 none, 1 stop walk (fall being avoided), 2 start walk (fall avoided)")
+P_P = _t("/nbt/p_p", MultiDOFJointTrajectory, "path_planner", ("steering",),
+         "P_P [m] in {leg}_shoulder; stamp = period start; time_from_start = t_dP")
+P_B = _t("/nbt/p_b", MultiDOFJointTrajectory, "steering", ("trajectory_planner", "supervisor"),
+         "P_B [m] in {leg}_shoulder; stamp = period start; time_from_start = t_dB")
+P_T = _t("/nbt/p_t", MultiDOFJointTrajectory, "trajectory_planner", ("model",),
+         "P_T [m, m/s, m/s^2] in {leg}_shoulder; stamp = t_k", stamped=True)
+P_M = _t("/nbt/p_m", MultiDOFJointTrajectory, "model", ("supervisor", "trajectory_planner"),
+         "P_m, measured foot positions [m] in {leg}_shoulder; stamp = t_k", stamped=True)
+BODY_ANGLE = _t("/nbt/body_angle", Vector3Stamped, "model",
+                ("steering", "supervisor", "trajectory_planner", "path_planner"),
+                "theta_N,m about x, y, z of {1} [rad]; stamp = t_k", stamped=True)
+SUPERVISOR_STATE = _t("/nbt/supervisor_state", String, "supervisor", ("monitor",),
+                      "supervisor state A-F (Fig. 5.3), published on change", qos=LATCHED_QOS)
+JOINT_COMMANDS = _t("/nbt/joint_commands", JointState, "model", ("driver",),
+                    "theta_J [rad] as position, tau_J [N m] as effort; stamp = t_k", stamped=True)
+JOINT_STATES = _t("/joint_states", JointState, "driver", ("model",),
+                  "theta_J,m [rad], rates [rad/s], motor load [N m]; stamp = t_k", stamped=True)
+IMU = _t("/imu/data", Imu, "driver", ("model",),
+         "orientation, angular velocity [rad/s], specific force [m/s^2] in base_link; stamp = t_k",
+         stamped=True)
+FOOT_LOAD = {
+    leg: _t(f"/nbt/foot_load/{leg}", WrenchStamped, "driver", ("supervisor",),
+            f"contact force on the {leg} foot [N] in {foot_frame(leg)} (world axes); stamp = t_k",
+            stamped=True)
+    for leg in LEGS
+}
+ODOM = _t("/odom", Odometry, "driver", ("monitor",),
+          "ground truth odom -> base_link (sim only); stamp = t_k", stamped=True)
+CLOCK = _t("/clock", Clock, "driver", ("all nodes",), "simulated time t_k [s]", qos=CLOCK_QOS)
+ROBOT_DESCRIPTION = _t("/robot_description", String, "driver", ("any",), "URDF",
+                       qos=LATCHED_QOS)
+
+ALL_TOPICS: tuple[Topic, ...] = (
+    A_D, V_D, F_D, THETA_D, A_B, P_P, P_B, P_T, P_M, BODY_ANGLE, SUPERVISOR_STATE,
+    JOINT_COMMANDS, JOINT_STATES, IMU, *FOOT_LOAD.values(), ODOM, CLOCK, ROBOT_DESCRIPTION,
+)
+
+DRIVER: tuple[Topic, ...] = (JOINT_STATES, IMU, *FOOT_LOAD.values(), CLOCK)
+"""What every driver (sim bridge, mock, hardware) must publish; it subscribes JOINT_COMMANDS."""

@@ -193,3 +193,21 @@ def test_pybullet_and_pinocchio_agree_on_mass_cm_and_feet():
                 assert foot == pytest.approx(data.oMf[model.getFrameId(f"{leg}_foot")].translation, abs=tol)
     finally:
         client.disconnect()
+
+
+def test_rear_shoulders_ride_on_the_hip():
+    """theta_H turns the hip, and with it the rear legs, about -x through (-0.103, 0, 0)."""
+    model, data = _pinocchio()
+    rng = np.random.default_rng(4)
+    hip = np.array([-0.103, 0.0, 0.0])
+    for _ in range(50):
+        angles = _random_angles(rng, hip=True)
+        h = angles["hip_joint"]
+        c, s = np.cos(h), np.sin(h)
+        about_minus_x = np.array([[1, 0, 0], [0, c, s], [0, -s, c]])
+        pinocchio.framesForwardKinematics(model, data, _configuration(model, angles))
+        for leg in LEGS:
+            expected = kinematics.forward_base(leg, [angles[n] for n in joint_names(leg)])
+            if leg[1] == "r":
+                expected = hip + about_minus_x @ (expected - hip)
+            assert data.oMf[model.getFrameId(f"{leg}_foot")].translation == pytest.approx(expected, abs=1e-12)

@@ -23,16 +23,20 @@ from __future__ import annotations
 
 import numpy as np
 
+Arrays3 = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""Position, velocity and acceleration (or a value and its two time derivatives)."""
+
 __all__ = ["UP", "APEX_START", "progress", "lift", "plan_point", "straight_point"]
 
 UP = np.array([-1.0, 0.0, 0.0])
+UP.flags.writeable = False
 """The lift direction in {xx0}: up, against the shoulder frame's x axis (down)."""
 
 APEX_START = 0.5
 """Curve progress s0 of a swing that starts at the apex of the swing curve (after start walk)."""
 
 
-def progress(t: float, t_d: float) -> tuple[float, float, float, float]:
+def progress(t: float, t_d: float) -> tuple[float, float, float]:
     """(1 - sigma, sigma', sigma'') at time t of the constant-acceleration profile (eq. 14.1, 14.4).
 
     Returns the remaining fraction of L_SW (exactly 0 at t_d) and the first two time derivatives
@@ -44,9 +48,7 @@ def progress(t: float, t_d: float) -> tuple[float, float, float, float]:
     return 2.0 * (1.0 - u) ** 2, 4.0 * (1.0 - u) / t_d, -4.0 / (t_d * t_d)
 
 
-def lift(sigma: float, sigma_d: float, sigma_dd: float, h: np.ndarray, s0: np.ndarray) -> tuple[
-    np.ndarray, np.ndarray, np.ndarray
-]:
+def lift(sigma: float, sigma_d: float, sigma_dd: float, h: np.ndarray, s0: np.ndarray) -> Arrays3:
     """Lift y of the ballistic curve (eq. 4.1 corrected) and its time derivatives, per leg [m].
 
     ``sigma`` and its derivatives come from :func:`progress`; ``h`` (lift height, 0 for a foot
@@ -70,7 +72,7 @@ def plan_point(
     t_d: float,
     h: np.ndarray,
     s0: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> Arrays3:
     """Position, velocity and acceleration at time t of the plan from ``start`` (at t_start) to P_B.
 
     ``start``, ``p_b``: (n, 3) in {xx0} [m]; ``h``, ``s0``: (n,) lift height [m] and curve
@@ -90,9 +92,7 @@ def plan_point(
     return p, v, a
 
 
-def straight_point(
-    start: np.ndarray, p_b: np.ndarray, t_start: float, t: float, t_d: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def straight_point(start: np.ndarray, p_b: np.ndarray, t_start: float, t: float, t_d: float) -> Arrays3:
     """Start walk (eq. 14.6): a straight line from ``start`` to P_B in equal steps, reached at t_d.
 
     Constant velocity (P_B - start) / (t_d - t_start), zero acceleration (the thesis disregards

@@ -7,6 +7,7 @@ import pinocchio
 import pytest
 
 from nbt_common import LEGS
+from nbt_common.params import ConfigError
 from nbt_model import kinematics
 from nbt_model.geometry import joint_names
 from nbt_model.urdf_gen import (
@@ -211,3 +212,14 @@ def test_rear_shoulders_ride_on_the_hip():
             if leg[1] == "r":
                 expected = hip + about_minus_x @ (expected - hip)
             assert data.oMf[model.getFrameId(f"{leg}_foot")].translation == pytest.approx(expected, abs=1e-12)
+
+
+def test_incomplete_description_is_a_config_error(tmp_path):
+    broken = tmp_path / "nbt_description.yaml"
+    broken.write_text(URDF_PATH.parent.parent.joinpath("config", "nbt_description.yaml").read_text()
+                      .replace("  head_offset_x:", "  head_offset:"), encoding="utf-8")
+    with pytest.raises(ConfigError, match="head_offset_x"):
+        generate(broken)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--description", str(broken), "--out", str(tmp_path / "x.urdf")])
+    assert exit_info.value.code == 2

@@ -32,7 +32,8 @@ from typing import Any
 import yaml
 
 from nbt_common import LEGS
-from nbt_model.geometry import DESCRIPTION_PATH, LEG_JOINT_NAMES
+from nbt_common.params import ConfigError, exit_on_config_error
+from nbt_model.geometry import DESCRIPTION_PATH, FRONT_LEGS, LEFT_LEGS, LEG_JOINT_NAMES, joint_names, load_description
 
 __all__ = [
     "URDF_PATH",
@@ -200,8 +201,8 @@ def _body_link(desc: Mapping[str, Any]) -> Link:
 def _leg(desc: Mapping[str, Any], leg: str) -> tuple[list[Link], list[Joint]]:
     kin = desc["kinematics"]
     l1, l2, l3, l4 = (float(kin[k]) for k in ("l1", "l2", "l3", "l4"))
-    front = leg[1] == "f"
-    side = 1.0 if leg[0] == "l" else -1.0
+    front = leg in FRONT_LEGS
+    side = 1.0 if leg in LEFT_LEGS else -1.0
     forward = 1.0 if front else -1.0  # knee displacement l4: forward on front legs, back on rear
     if front:
         parent, origin = "base_link", _vec(kin["front_shoulder_x"], side * kin["front_shoulder_y"], 0.0)
@@ -235,13 +236,14 @@ def _leg(desc: Mapping[str, Any], leg: str) -> tuple[list[Link], list[Joint]]:
         ),
         _massless(f"{leg}_foot"),
     ]
+    pitch, roll, knee = joint_names(leg)
     joints = [
         Joint(f"{leg}_shoulder_fixed_joint", "fixed", parent, f"{leg}_shoulder", origin),
-        Joint(f"{leg}_shoulder_pitch_joint", "revolute", f"{leg}_shoulder", f"{leg}_shoulder_pitch_link",
+        Joint(pitch, "revolute", f"{leg}_shoulder", f"{leg}_shoulder_pitch_link",
               _vec(0, 0, 0), _vec(0, 1, 0), _limit(desc, "shoulder_pitch")),
-        Joint(f"{leg}_shoulder_roll_joint", "revolute", f"{leg}_shoulder_pitch_link", f"{leg}_upper_leg",
+        Joint(roll, "revolute", f"{leg}_shoulder_pitch_link", f"{leg}_upper_leg",
               _vec(0, 0, -l1), _vec(1, 0, 0), _limit(desc, roll_key)),
-        Joint(f"{leg}_knee_joint", "revolute", f"{leg}_upper_leg", f"{leg}_lower_leg",
+        Joint(knee, "revolute", f"{leg}_upper_leg", f"{leg}_lower_leg",
               _vec(0, 0, -l2), _vec(0, 1, 0), _limit(desc, "knee")),
         Joint(f"{leg}_foot_fixed_joint", "fixed", f"{leg}_lower_leg", f"{leg}_foot", foot_point),
     ]
@@ -348,8 +350,18 @@ def to_urdf(tree: RobotTree) -> str:
 
 
 def generate(description_path: Path | str = DESCRIPTION_PATH) -> str:
-    """URDF text generated from the description file."""
-    return to_urdf(build_tree(read_description(description_path)))
+    """URDF text generated from the description file.
+
+    Raises ConfigError naming the file and key when the description is incomplete or invalid
+    (the kinematic part is validated by :func:`nbt_model.geometry.load_description`).
+    """
+    load_description(description_path)
+    try:
+        return to_urdf(build_tree(read_description(description_path)))
+    except KeyError as exc:
+        raise ConfigError(str(description_path), str(exc.args[0]), None, "missing") from exc
+    except (TypeError, ValueError, IndexError) as exc:
+        raise ConfigError(str(description_path), "<description>", None, str(exc)) from exc
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -359,7 +371,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--description", type=Path, default=DESCRIPTION_PATH, help="description YAML")
     parser.add_argument("--check", action="store_true", help="exit 1 if --out differs from a fresh generation")
     args = parser.parse_args(argv)
-    text = generate(args.description)
+    with exit_on_config_error(parser.prog):
+        text = generate(args.description)
     if args.check:
         current = args.out.read_text(encoding="utf-8") if args.out.exists() else None
         if current != text:

@@ -10,3 +10,4 @@ thesis_sim:
     pendulum_joints: commanded  # the noise is on the feedback, not on the robot's real angles
     support_from: load          # the feet on the ground support the body (four at a leg shift)
     contact_tolerance: 0.001    # m, E_d of eq. 17.1
+    lying_angle: 1.5708         # rad: the body lies on the floor, the run ends

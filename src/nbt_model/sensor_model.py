@@ -45,7 +45,7 @@ from nbt_model.geometry import DESCRIPTION
 
 __all__ = ["EQ_13_7_FORMS", "SensorModelError", "SensorModelParams", "PendulumGeometry", "BodyAngles", "SensorModel", "pendulum_geometry"]
 
-EQ_13_7_FORMS = ("multiply", "divide")
+EQ_13_7_FORMS = ("multiply", "divide", "none")
 
 
 class SensorModelError(ValueError):
@@ -139,6 +139,8 @@ class SensorModel:
         """theta_B (eq. 13.7): the body angle about the support line, by the configured form."""
         if self.params.eq_13_7 == "multiply":
             return float(self._theta @ axis)
+        if self.params.eq_13_7 == "none":
+            return 0.0
         return float(self._theta[0] / axis[0] + self._theta[1] / axis[1])
 
     def step(self, *, p_feet: np.ndarray, p_cm: np.ndarray, support: str | None) -> BodyAngles:

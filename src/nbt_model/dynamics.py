@@ -287,7 +287,8 @@ class RobotDynamics:
             raise DynamicsError(f"point={point!r}: expected 3 finite numbers")
         base = self._data.oMi[1]
         lever = base.rotation @ p + base.translation - self._data.oMf[frame].translation
-        return linear - np.cross(lever, angular.T).T  # v_p = v_f + omega x (p - p_f)
+        skew = np.array([[0.0, -lever[2], lever[1]], [lever[2], 0.0, -lever[0]], [-lever[1], lever[0], 0.0]])
+        return linear - skew @ angular  # v_p = v_f + omega x (p - p_f) = v_f - (p - p_f) x omega
 
     # -- dynamics ---------------------------------------------------------------------------
     def _torques(

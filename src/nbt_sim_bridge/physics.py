@@ -49,6 +49,11 @@ __all__ = [
 _CONTACT_FORCE_MIN_N = 0.0  # PyBullet also reports zero-force points; they add nothing
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs about 30 us per call here)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 class PhysicsError(ValueError):
     """Invalid input to the physics world."""
 
@@ -399,7 +404,7 @@ class PhysicsWorld:
         rot = np.array(c.getMatrixFromQuaternion(orn)).reshape(3, 3)
         arm = rot @ self._com_offset
         omega = np.array(omega)
-        return BaseState(np.array(com) - arm, np.array(orn), np.array(v_com) - np.cross(omega, arm), omega)
+        return BaseState(np.array(com) - arm, np.array(orn), np.array(v_com) - _cross(omega, arm), omega)
 
     def imu(self) -> ImuReading:
         """Ideal IMU at base_link; the acceleration is the mean over the last :meth:`step` call."""

@@ -58,6 +58,13 @@ def test_nearest_is_deterministic_and_finite() -> None:
         assert not r.reachable and np.all(np.isfinite(r.nearest)) and np.isfinite(r.distance)
 
 
+def test_non_finite_targets_raise() -> None:
+    with pytest.raises(ValueError):
+        reach("lf", [np.nan, 0.0, 0.1])
+    with pytest.raises(ValueError):
+        nearest_reachable("lf", [np.inf, 0.0, 0.1])
+
+
 def test_reach_all_and_shape_check() -> None:
     results = reach_all(kin.forward_all(np.zeros((4, 3))))
     assert [r.leg for r in results] == list(LEGS) and all(r.reachable for r in results)

@@ -52,7 +52,7 @@ class Reach:
 
 def reach(leg: str, p: ArrayLike, description: RobotDescription = DESCRIPTION) -> Reach:
     """Decide whether the foot of ``leg`` can reach p [m] in {xx0} inside the working ranges."""
-    target = np.array(p, dtype=float)
+    target = kinematics._vector(p, "p")
     try:
         q = kinematics.inverse(leg, target, description=description)
     except kinematics.UnreachableTarget as miss:
@@ -76,7 +76,7 @@ def nearest_reachable(
     Minimises |P(q) - target| over the joint box: distinct good grid points seed a projected
     Levenberg-Marquardt search (:func:`_box_least_squares`); the best result wins.
     """
-    p = np.asarray(target, dtype=float)
+    p = kinematics._vector(target, "target")
     s = np.float64(description.knee_offset_sign(leg))
     limits = description.joint_limits[leg]
     grid = _joint_grid(limits)

@@ -15,7 +15,8 @@ from nbt_common.params import CONFIG_DIR, load
 from nbt_model.sensor_model import SensorModel, SensorModelError, SensorModelParams, pendulum_geometry
 from nbt_steering.core import foot_in_body_frame
 
-PARAMS = load(SensorModelParams, "sensor_model", CONFIG_DIR / "thesis" / "sensor_model.yaml")
+THESIS = load(SensorModelParams, "sensor_model", CONFIG_DIR / "thesis" / "sensor_model.yaml")
+PARAMS = dataclasses.replace(THESIS, eq_13_7="multiply")  # NBT's form at the thesis' t_s
 STAND_END = (0.1180, 0.0200, 0.0152)  # eq. 16.9
 
 
@@ -106,13 +107,21 @@ def test_balanced_body_stays_level() -> None:
     np.testing.assert_allclose(out.theta, 0.0, atol=1e-9)
 
 
-@pytest.mark.parametrize(("form", "factor"), [("multiply", 1.0), ("divide", 2.0)])
-def test_eq_13_7_forms(form: str, factor: float) -> None:
-    """theta_B from theta = vartheta a: multiply gives vartheta back (eq. 13.11 inverted), divide 2 vartheta."""
+@pytest.mark.parametrize(
+    ("form", "pair", "factor"),
+    [("multiply", "LP1", 1.0), ("multiply", "LP2", 1.0), ("divide", "LP1", 0.0), ("divide", "LP2", 2.0),
+     ("none", "LP2", 0.0)],
+)
+def test_eq_13_7_forms(form: str, pair: str, factor: float) -> None:
+    """theta_B for a body fallen by 0.1 rad about the line (theta = 0.1 a, eq. 13.11).
+
+    multiply inverts eq. 13.11; the printed division doubles the angle for LP2 and cancels it
+    for LP1 (theta_x and theta_y of opposite sign).
+    """
     sensor = SensorModel(dataclasses.replace(PARAMS, eq_13_7=form))
-    axis = pendulum_geometry(feet(), np.zeros(3), "LP1").axis
-    sensor.reset(tuple(0.1 * axis))
-    assert sensor._theta_b(axis) == pytest.approx(factor * 0.1)
+    geo = pendulum_geometry(feet(), np.zeros(3), pair)
+    sensor.reset(tuple(0.1 * geo.axis))
+    assert sensor._theta_b(geo) == pytest.approx(factor * 0.1, abs=1e-15)
 
 
 def test_divide_falls_faster() -> None:
@@ -120,7 +129,7 @@ def test_divide_falls_faster() -> None:
     for form in ("multiply", "divide"):
         sensor = SensorModel(dataclasses.replace(PARAMS, eq_13_7=form))
         for _ in range(6):
-            out = sensor.step(p_feet=feet(), p_cm=cm_in_front(feet(), "LP1", 0.0005), support="LP1")
+            out = sensor.step(p_feet=feet(), p_cm=cm_in_front(feet(), "LP2", 0.0005), support="LP2")
         angles[form] = abs(out.theta[0])
     assert angles["divide"] > 2.0 * angles["multiply"]
 

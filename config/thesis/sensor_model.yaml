@@ -3,7 +3,7 @@ sensor_model:
   ros__parameters:
     t_s: 0.1                  # ch. 18: 10 Hz
     g: 9.81                   # eq. 13.2
-    eq_13_7: multiply         # DIGEST erratum 8: decided by Fig. 18.2 (docs/blocks/sensor_model.md)
+    eq_13_7: divide           # eq. 13.7 as printed (DIGEST erratum 8; docs/blocks/sensor_model.md)
 thesis_sim:
   ros__parameters:
     pendulum_joints: measured # Fig. 18.1: the sensor block computes the CM from the obtained (noisy) angles

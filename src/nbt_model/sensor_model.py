@@ -22,9 +22,12 @@ Decisions (docs/blocks/sensor_model.md):
   Eq. 13.11 prints the same sign for both pairs; NBT applies the rotation axis of the actual
   line, a = z x n (n the horizontal normal pointing forward), so theta = vartheta a.
 - Eq. 13.7 (erratum 8): ``multiply`` projects the body angles on the axis,
-  theta_B = theta . a (theta_x sin psi + theta_y cos psi up to the pair's sign), the inverse of
-  eq. 13.11; ``divide`` is the printed theta_x / sin psi + theta_y / cos psi (twice the angle for
-  a fall about one line). Chosen by the reproduction of Fig. 18.2 (tests/test_thesis_sim.py).
+  theta_B = theta . a (theta_x sin psi + theta_y cos psi with the pair's sign), the inverse of
+  eq. 13.11; ``divide`` is the printed theta_y / cos psi + theta_x / sin psi, literally (a fall
+  about the LP2 line gives twice its angle, about the LP1 line, where theta_x and theta_y have
+  opposite signs, zero); ``none`` leaves theta_B out (a diagnostic: the pendulum without its own
+  angle). NBT uses ``multiply``, the only form that inverts eq. 13.11; the evidence from
+  Fig. 18.2 is in docs/blocks/sensor_model.md and tests/test_thesis_sim.py.
 - Support change (F_D changes): the body angles and the angular velocity are vectors that
   carry over; the new pendulum starts from their components about the new line (angular
   momentum about the new line kept, the rimless-wheel impact). Four feet on the ground (stand):
@@ -59,8 +62,9 @@ class SensorModelParams:
     t_s: float = param(0.01, "integration period", unit="s", min=1e-4, max=1.0, ref="eq. 13.9-13.10")
     g: float = param(9.81, "gravitational acceleration", unit="m/s^2", min=0.0, max=20.0, ref="eq. 13.2")
     eq_13_7: str = param(
-        "multiply", "body angle about the support line from theta_x, theta_y: multiply (projection) or "
-        "divide (as printed) by sin/cos psi_IP", choices=EQ_13_7_FORMS, ref="eq. 13.7, DIGEST erratum 8",
+        "multiply", "body angle about the support line from theta_x, theta_y: multiply (projection on "
+        "the rotation axis), divide (as printed) by sin/cos psi_IP, or none (left out)",
+        choices=EQ_13_7_FORMS, ref="eq. 13.7, DIGEST erratum 8",
     )
 
 
@@ -135,13 +139,14 @@ class SensorModel:
         self._theta = np.array(theta_xy, dtype=float)
         self._omega = np.zeros(2)
 
-    def _theta_b(self, axis: np.ndarray) -> float:
+    def _theta_b(self, geo: PendulumGeometry) -> float:
         """theta_B (eq. 13.7): the body angle about the support line, by the configured form."""
-        if self.params.eq_13_7 == "multiply":
-            return float(self._theta @ axis)
-        if self.params.eq_13_7 == "none":
-            return 0.0
-        return float(self._theta[0] / axis[0] + self._theta[1] / axis[1])
+        form = self.params.eq_13_7
+        if form == "multiply":
+            return float(self._theta @ geo.axis)
+        if form == "divide":
+            return float(self._theta[1] / math.cos(geo.psi_ip) + self._theta[0] / math.sin(geo.psi_ip))
+        return 0.0
 
     def step(self, *, p_feet: np.ndarray, p_cm: np.ndarray, support: str | None) -> BodyAngles:
         """Advance one tick with ``support`` = "LP1", "LP2" or None (four feet on the ground)."""
@@ -159,7 +164,7 @@ class SensorModel:
             raise SensorModelError(f"support must be one of {sorted(LEG_PAIRS)} or None, got {support!r}")
         geo = pendulum_geometry(p_feet, p_cm, support)
         t_s, axis = self.params.t_s, geo.axis
-        vartheta_cm = math.atan2(geo.l_cm, geo.h_cm) + self._theta_b(axis)  # eq. 13.6
+        vartheta_cm = math.atan2(geo.l_cm, geo.h_cm) + self._theta_b(geo)  # eq. 13.6
         alpha = self.params.g * math.sin(vartheta_cm) / geo.r_cm  # eq. 13.8
         rate = float(self._omega @ axis)
         d_angle = rate * t_s + 0.5 * alpha * t_s**2  # eq. 13.10

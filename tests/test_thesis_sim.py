@@ -1,0 +1,135 @@
+"""Closed-loop thesis simulation (ch. 18): Fig. 18.2 evidence, Fig. 18.3 phases, the noise test, the CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nbt_common import LEGS
+from nbt_common.params import CONFIG_DIR, load
+from nbt_model.sensor_model import SensorModel, SensorModelParams, pendulum_geometry
+from nbt_sim_thesis.engine import load_config, simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+THESIS_SENSOR = load(SensorModelParams, "sensor_model", CONFIG_DIR / "thesis" / "sensor_model.yaml")
+FIG_18_2 = 0.13  # rad, theta_N,m,x at 0.6 s (sec. 18.1)
+
+
+def stand_end_feet() -> np.ndarray:
+    """Every foot at the thesis' stand-end target (eq. 16.9), the stance of the phase shift."""
+    return np.array([[0.118, 0.02, 0.0152 if leg[0] == "l" else -0.0152] for leg in LEGS])
+
+
+def theta_x_after_one_period(form: str, pair: str, l_cm: float) -> float:
+    """theta_N,m,x after 6 ticks of 0.1 s with the CM ``l_cm`` in front of the support line."""
+    p = stand_end_feet()
+    geo = pendulum_geometry(p, np.zeros(3), pair)
+    cm = np.append((l_cm - geo.l_cm) * np.array([geo.axis[1], -geo.axis[0]]), 0.0)
+    sensor = SensorModel(dataclasses.replace(THESIS_SENSOR, eq_13_7=form))
+    for _ in range(6):
+        out = sensor.step(p_feet=p, p_cm=cm, support=pair)
+    return float(out.theta[0])
+
+
+@pytest.mark.parametrize(
+    ("form", "pair", "expected"),
+    [
+        ("divide", "LP1", -0.1064),  # printed eq. 13.7: the angle feedback cancels, -18 % of 0.13
+        ("none", "LP1", -0.1064),
+        ("multiply", "LP1", -0.4128),  # the consistent projection: 3.2 x Fig. 18.2
+        ("divide", "LP2", 0.9978),
+        ("multiply", "LP2", 0.4128),
+    ],
+)
+def test_fig_18_2_at_the_thesis_design_point(form: str, pair: str, expected: float) -> None:
+    """Eq. 13.7's forms over one 0.6 s period with L_CM = 1 mm (the thesis' design: eq. 15.5, 0.7 mm).
+
+    Only a pendulum without its own angle feedback stays within +-30 % of Fig. 18.2's 0.13 rad:
+    the printed division does that about the LP1 line (F_D = 1 and 2 stand on LP1), the
+    projection (multiply) gives 0.41 rad. docs/blocks/sensor_model.md discusses the decision.
+    """
+    got = theta_x_after_one_period(form, pair, 0.001)
+    assert got == pytest.approx(expected, abs=1e-4)
+    assert (abs(abs(got) - FIG_18_2) <= 0.3 * FIG_18_2) == (form in ("divide", "none") and pair == "LP1")
+
+
+def test_real_geometry_falls_in_the_first_period() -> None:
+    """With Table A.1's shoulders and the URDF's CM the start-walk stance leaves L_CM = 7 mm.
+
+    The 0.11 m pendulum (time constant sqrt(r/g) = 0.11 s) tips past theta_D within 0.3 s and
+    lies on the floor at 0.6 s: Fig. 18.2's 0.13 rad needs the CM within about 1 mm of the line.
+    """
+    result = simulate(load_config("nbt", t_s=0.1), duration=2.0)
+    s = result.summary
+    assert s["fell"] and s["lying_on_floor"]
+    assert s["first_outside_theta_d_s"] == pytest.approx(0.3)
+    assert s["theta_x_at_0_6_s"] < -math.pi / 2
+
+
+def stand(name: str, **supervisor: object) -> object:
+    """``name`` at t_s = 0.1 s with the body held level (the phase logic without the balance)."""
+    cfg = load_config(name, t_s=0.1)
+    return dataclasses.replace(
+        cfg,
+        plant=dataclasses.replace(cfg.plant, body="fixed"),
+        supervisor=dataclasses.replace(cfg.supervisor, **supervisor),
+    )
+
+
+def test_fig_18_3_f_d_alternates_every_period() -> None:
+    result = simulate(stand("nbt"), duration=60.0)
+    s = result.summary
+    assert s["period_median_s"] == pytest.approx(0.6) and s["period_max_rel_dev"] == 0.0
+    assert s["phases"] == 98 and not s["fell"]
+    walking = result.f_d[result.t >= 0.6]
+    changes = np.flatnonzero(np.diff(walking)) + 1
+    assert set(walking) == {2, 3} and np.all(np.diff(changes) == 6)
+
+
+def test_noise_defeats_the_thesis_touchdown_rule() -> None:
+    """Sec. 18.3: with 0.08 rad on the joint feedback |P_B - P_m| < E_d = 1 mm almost never holds."""
+    s = simulate(stand("nbt", touchdown_rule="position"), duration=60.0, noise=0.08, seed=1).summary
+    assert s["phases"] == 0 and s["period_median_s"] is None  # the walk never leaves the start
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_nbt_touchdown_keeps_the_walk_periodic_under_noise(seed: int) -> None:
+    s = simulate(stand("nbt"), duration=60.0, noise=0.08, seed=seed).summary
+    assert s["phases"] == 98 and s["period_max_rel_dev"] <= 0.1 and not s["fell"]
+
+
+def test_thesis_targets_stall_the_thesis_rule() -> None:
+    """Erratum 7: the thesis' stand pose is 3.2 mm out of reach, so the position rule never ends A."""
+    result = simulate(stand("thesis"), duration=3.0)
+    assert set(result.state) == {"A"} and result.summary["unreachable_ticks"] == len(result.t)
+
+
+def test_runs_are_deterministic() -> None:
+    a = simulate(stand("nbt"), duration=6.0, noise=0.08, seed=7)
+    b = simulate(stand("nbt"), duration=6.0, noise=0.08, seed=7)
+    np.testing.assert_array_equal(a.p_m, b.p_m)
+    np.testing.assert_array_equal(a.f_d, b.f_d)
+
+
+def test_cli_writes_csv_plots_and_json_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sys.path.insert(0, str(ROOT / "launch"))
+    try:
+        import thesis_sim
+    finally:
+        sys.path.pop(0)
+    code = thesis_sim.main(["--duration", "3", "--noise", "0.08", "--seed", "3", "--body", "fixed", "--out", str(tmp_path)])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("theta_x_at_0_6_s", "max_abs_body_angle", "theta_d", "period_median_s", "period_max_rel_dev", "fell"):
+        assert key in summary
+    assert summary["noise_rad"] == 0.08 and summary["body"] == "fixed"
+    for name in ("run.csv", "reference.csv", *(f"fig_18_{n}.png" for n in (2, 3, 7, 8, 10, 12))):
+        assert (tmp_path / name).stat().st_size > 0
+    header = (tmp_path / "run.csv").read_text().splitlines()[0].split(",")
+    assert header[:4] == ["t", "state", "f_d", "a_b"] and "p_m_rf_x" in header

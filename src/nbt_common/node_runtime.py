@@ -32,9 +32,15 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from nbt_common.lockstep import Tick, TickSync
+from nbt_common.messages import MessageError
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load
+from nbt_common.topics import Topic
 
-__all__ = ["NodeFactory", "RateLimitedLog", "parse_args", "node_kwargs", "run", "spin_nodes"]
+__all__ = [
+    "NodeFactory", "RateLimitedLog", "TickedInputs", "publisher", "parse_args", "node_kwargs", "run",
+    "stop_on_signals", "spin_nodes",
+]
 
 
 class NodeFactory(Protocol):
@@ -89,14 +95,26 @@ def node_kwargs(factory: NodeFactory, context: Context, options: argparse.Namesp
     )
 
 
-def spin_nodes(nodes: Sequence[Node], context: Context) -> None:
-    """Spin nodes on one executor until the context shuts down (SIGINT, SIGTERM or a node)."""
+def stop_on_signals() -> list[int]:
+    """Install SIGINT and SIGTERM handlers that append the signal number to the returned list.
+
+    Set explicitly: a process started in the background may inherit SIGINT ignored. The
+    handler only flags the stop; :func:`spin_nodes` ends within one spin timeout.
+    """
+    stop: list[int] = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda signum, _frame: stop.append(signum))
+    return stop
+
+
+def spin_nodes(nodes: Sequence[Node], context: Context, stop: list[int]) -> None:
+    """Spin nodes on one executor until ``stop`` is non-empty or the context shuts down."""
     executor = SingleThreadedExecutor(context=context)
     for node in nodes:
         executor.add_node(node)
     try:
-        while context.ok():
-            executor.spin_once(timeout_sec=0.1)
+        while context.ok() and not stop:
+            executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -107,15 +125,13 @@ def run(factory: NodeFactory, argv: Sequence[str] | None = None) -> int:
     """Parse, load parameters, start the node on a private context, spin, shut down cleanly."""
     options, ros_args = parse_args(factory, argv)
     params = load_params(factory, options)
+    stop = stop_on_signals()
     context = Context()
     rclpy.init(args=["nbt", *ros_args], context=context)
-    # Set explicitly: a process started in the background may inherit SIGINT ignored.
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: context.try_shutdown())
     node = None
     try:
         node = factory(params, context=context, options=options)
-        spin_nodes([node], context)
+        spin_nodes([node], context, stop)
     finally:
         if node is not None:
             close = getattr(node, "close", None)
@@ -152,3 +168,72 @@ class RateLimitedLog:
         extra = f" ({suppressed} more since last report)" if suppressed else ""
         self.warn(f"rejected [{kind}]: {message}{extra}")
         self._last[kind] = now
+
+
+def publisher(node: Node, topic: Topic) -> Any:
+    """A publisher for ``topic`` with its type and QoS from nbt_common.topics."""
+    return node.create_publisher(topic.type, topic.name, topic.qos)
+
+
+_INVALID = object()
+
+
+class TickedInputs:
+    """Subscriptions that feed one :class:`TickSync`; ``on_tick`` runs for every complete tick.
+
+    ``inputs`` maps an input name to (topic, decode); ``decode(msg)`` returns the value the node
+    needs or raises :class:`MessageError`. A rejected message still fills its tick's slot (the
+    lockstep pairing must not slip): the tick gets the input's last valid value, or is skipped
+    (``on_skip(stamp_ns)``) when there is none yet. Rejections are logged through ``reject``.
+    Stamped topics (``topic.stamped``) pair by ``header.stamp`` as well as by order.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        inputs: dict[str, tuple[Topic, Callable[[Any], Any]]],
+        on_tick: Callable[[Tick], None],
+        reject: RateLimitedLog,
+        *,
+        seeds: dict[str, Any] | None = None,
+        on_skip: Callable[[int | None], None] | None = None,
+    ) -> None:
+        stamped = [name for name, (topic, _) in inputs.items() if topic.stamped]
+        self.sync = TickSync(inputs, stamped=stamped, seeds=seeds)
+        self._on_tick, self._on_skip, self._reject = on_tick, on_skip, reject
+        self._last_valid: dict[str, Any] = dict(seeds or {})
+        self.subscriptions = [
+            node.create_subscription(topic.type, topic.name, self._callback(name, topic, decode), topic.qos)
+            for name, (topic, decode) in inputs.items()
+        ]
+
+    def _callback(self, name: str, topic: Topic, decode: Callable[[Any], Any]) -> Callable[[Any], None]:
+        def receive(msg: Any) -> None:
+            try:
+                value = decode(msg)
+            except MessageError as exc:
+                self._reject(exc.kind, f"{topic.name}: {exc}")
+                value = _INVALID
+            stamp = None
+            if topic.stamped:
+                stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+            self.sync.push(name, value, stamp)
+            self._drain()
+        return receive
+
+    def _drain(self) -> None:
+        while (tick := self.sync.pop()) is not None:
+            values = dict(tick.values)
+            complete = True
+            for name, value in values.items():
+                if value is _INVALID:
+                    if name in self._last_valid:
+                        values[name] = self._last_valid[name]
+                    else:
+                        complete = False
+                else:
+                    self._last_valid[name] = value
+            if complete:
+                self._on_tick(Tick(tick.stamp_ns, values))
+            elif self._on_skip is not None:
+                self._on_skip(tick.stamp_ns)

@@ -1,0 +1,10 @@
+# Mock driver: commands mirrored to states, level IMU, m g / 4 per foot (no physics).
+mock_driver:
+  ros__parameters:
+    control_period_s: 0.01      # = t_s of every control node
+    mode: lockstep
+    lockstep_deadline_s: 2.0
+    startup_timeout_s: 60.0
+    command_timeout_s: 0.1
+    stand_foot_m: [0.135, -0.02585, 0.0152]
+    mass_kg: 1.3376             # Table 3.1

@@ -1,0 +1,119 @@
+"""The launcher's monitor node: watches what the graph publishes and sums a run up.
+
+It only subscribes (with the topics' own QoS): /joint_states (tick time, every driver has it),
+/odom (ground truth, if the driver has it), /nbt/f_d, /nbt/joint_commands and
+/nbt/supervisor_state. A fall: base_link below ``FALL_HEIGHT_FRACTION`` of its initial height
+or |roll| or |pitch| above ``FALL_TILT_RAD``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from rclpy.context import Context
+from rclpy.node import Node
+
+from nbt_common import messages, topics
+from nbt_model.geometry import DESCRIPTION, LEG_JOINT_NAMES
+from nbt_model.urdf_gen import BODY_JOINT_NAMES
+
+__all__ = ["FALL_HEIGHT_FRACTION", "FALL_TILT_RAD", "Monitor"]
+
+FALL_HEIGHT_FRACTION = 0.5
+FALL_TILT_RAD = 0.8
+_LIMITS = DESCRIPTION.limits_array().reshape(-1, 2)
+
+
+class Monitor(Node):
+    """Collects the run's evidence; :meth:`summary` turns it into the launcher's JSON."""
+
+    def __init__(self, context: Context, t_s: float) -> None:
+        super().__init__("monitor", context=context)
+        self.t_s = t_s
+        self.sim_ns = 0
+        self.ticks = 0
+        self.wall_start: float | None = None
+        self.wall_last = 0.0
+        self.positions: list[np.ndarray] = []
+        self.max_roll = self.max_pitch = 0.0
+        self.falls = 0
+        self._fallen = False
+        self.f_d: list[int] = []
+        self.states: list[str] = []
+        self.commands = 0
+        self.command_violations = 0
+        self.invalid_messages = 0
+        for topic, callback in ((topics.JOINT_STATES, self._on_joints), (topics.ODOM, self._on_odom),
+                                (topics.F_D, self._on_f_d), (topics.JOINT_COMMANDS, self._on_command),
+                                (topics.SUPERVISOR_STATE, self._on_state)):
+            self.create_subscription(topic.type, topic.name, callback, topic.qos)
+
+    def _on_joints(self, msg) -> None:
+        now = time.monotonic()
+        if self.wall_start is None:
+            self.wall_start = now
+        self.wall_last = now
+        self.sim_ns = max(self.sim_ns, messages.stamp_to_ns(msg.header.stamp))
+        self.ticks += 1
+
+    def _on_odom(self, msg) -> None:
+        p = msg.pose.pose.position
+        o = msg.pose.pose.orientation
+        pos = np.array([p.x, p.y, p.z])
+        self.positions.append(pos)
+        roll, pitch, _ = messages.body_angle_from_quaternion(o.x, o.y, o.z, o.w)
+        self.max_roll, self.max_pitch = max(self.max_roll, abs(roll)), max(self.max_pitch, abs(pitch))
+        fallen = (pos[2] < FALL_HEIGHT_FRACTION * self.positions[0][2]
+                  or abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD)
+        if fallen and not self._fallen:
+            self.falls += 1
+        self._fallen = fallen
+
+    def _on_f_d(self, msg) -> None:
+        self.f_d.append(int(msg.data))
+
+    def _on_state(self, msg) -> None:
+        self.states.append(msg.data)
+
+    def _on_command(self, msg) -> None:
+        self.commands += 1
+        try:
+            q = messages.decode_joints(msg, LEG_JOINT_NAMES, optional=BODY_JOINT_NAMES).position
+        except messages.MessageError:
+            self.command_violations += 1
+            return
+        if np.any(q < _LIMITS[:, 0]) or np.any(q > _LIMITS[:, 1]):
+            self.command_violations += 1
+
+    def phase_durations_s(self) -> list[float]:
+        """Durations [s] of the completed walk phases (F_D 2 or 3), the n-th F_D being tick n."""
+        out, start = [], None
+        for k in range(1, len(self.f_d)):
+            if self.f_d[k] != self.f_d[k - 1]:
+                if start is not None and self.f_d[k - 1] in (2, 3):
+                    out.append((k - start) * self.t_s)
+                start = k
+        return out
+
+    def summary(self) -> dict:
+        sim_s = self.sim_ns / 1e9
+        wall = self.wall_last - self.wall_start if self.wall_start is not None else 0.0
+        phases = self.phase_durations_s()
+        out = {
+            "sim_s": sim_s, "distance_m": None, "mean_speed_mps": None, "lateral_drift_m": None,
+            "max_abs_roll": self.max_roll, "max_abs_pitch": self.max_pitch, "falls": self.falls,
+            "steps": sum(1 for k in range(1, len(self.f_d)) if self.f_d[k] != self.f_d[k - 1] and self.f_d[k] in (2, 3)),
+            "rtf": sim_s / wall if wall > 0 else None, "ticks": self.ticks,
+            "phase_median_s": float(np.median(phases)) if phases else None,
+            "phase_max_rel_dev": (float(max(abs(p / np.median(phases) - 1) for p in phases)) if phases else None),
+            "joint_commands": self.commands, "joint_command_violations": self.command_violations,
+            "states_seen": "".join(dict.fromkeys(self.states)), "final_base_position": None,
+        }
+        if self.positions:
+            p0, p1 = self.positions[0], self.positions[-1]
+            out.update(distance_m=float(np.linalg.norm((p1 - p0)[:2])), lateral_drift_m=float(abs(p1[1] - p0[1])),
+                       mean_speed_mps=float((p1[0] - p0[0]) / sim_s) if sim_s > 0 else None,
+                       final_base_position=[float(v) for v in p1])
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}

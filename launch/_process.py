@@ -1,0 +1,103 @@
+"""Process manager of the launch scripts: start, prefix logs, watch, respawn, stop.
+
+Every node runs as its own OS process (``python -m MODULE ...``) in its own session, so a
+Ctrl-C on the terminal reaches the launcher only and the launcher stops the nodes in order.
+Each line a node prints (stdout and stderr) is copied to the launcher's stderr as
+``[name] line``; the launcher's stdout stays free for its JSON summary.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TextIO
+
+__all__ = ["NodeProcess", "ProcessGroup"]
+
+
+@dataclass
+class NodeProcess:
+    """One node process: its name, command line and life history."""
+
+    name: str
+    argv: Sequence[str]
+    popen: subprocess.Popen | None = None
+    deaths: list[int] = field(default_factory=list)
+    """Exit codes of every exit that was not asked for."""
+    respawns: int = 0
+
+
+class ProcessGroup:
+    """Start node processes; report (and optionally respawn) the ones that die; stop them all."""
+
+    def __init__(self, nodes: Sequence[NodeProcess], *, env: dict[str, str] | None = None,
+                 respawn: bool = False, log: TextIO = sys.stderr) -> None:
+        self.nodes = list(nodes)
+        self.env = dict(os.environ if env is None else env)
+        self.respawn = respawn
+        self.log = log
+        self._lock = threading.Lock()
+        self._stopping = False
+
+    def _print(self, text: str) -> None:
+        with self._lock:
+            self.log.write(text)
+            self.log.flush()
+
+    def _pump(self, node: NodeProcess, stream: TextIO) -> None:
+        for line in stream:
+            self._print(f"[{node.name}] {line if line.endswith(chr(10)) else line + chr(10)}")
+
+    def _start(self, node: NodeProcess) -> None:
+        node.popen = subprocess.Popen(
+            list(node.argv), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL, text=True, bufsize=1, start_new_session=True,
+        )
+        threading.Thread(target=self._pump, args=(node, node.popen.stdout), daemon=True).start()
+
+    def start(self) -> None:
+        for node in self.nodes:
+            self._start(node)
+
+    def poll(self) -> list[NodeProcess]:
+        """Nodes that died since the last poll (restarted when ``respawn``)."""
+        died = []
+        for node in self.nodes:
+            if node.popen is None or self._stopping:
+                continue
+            code = node.popen.poll()
+            if code is None:
+                continue
+            node.deaths.append(code)
+            died.append(node)
+            self._print(f"[launch] node {node.name} died with exit code {code}\n")
+            if self.respawn:
+                node.respawns += 1
+                self._print(f"[launch] respawning {node.name} ({node.respawns})\n")
+                self._start(node)
+            else:
+                node.popen = None
+        return died
+
+    def stop(self, timeout_s: float = 5.0) -> dict[str, int | None]:
+        """SIGINT every running node, SIGKILL those still running after ``timeout_s``;
+        returns each node's final exit code (None if it was not running)."""
+        self._stopping = True
+        running = [n for n in self.nodes if n.popen is not None and n.popen.poll() is None]
+        for node in running:
+            node.popen.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout_s
+        for node in running:
+            try:
+                node.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                self._print(f"[launch] {node.name} ignored SIGINT for {timeout_s} s: SIGKILL\n")
+                node.popen.kill()
+                node.popen.wait()
+        return {n.name: (None if n.popen is None else n.popen.returncode) for n in self.nodes}

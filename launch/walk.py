@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""Walk the NBT: every node of Fig. 7.1 as its own process, a driver, and a monitor.
+
+    .venv/bin/python launch/walk.py --duration 30            # PyBullet, lockstep, headless
+    .venv/bin/python launch/walk.py --gui --realtime         # watch it at wall-clock pace
+    .venv/bin/python launch/walk.py --driver nbt_sim_bridge.mock_driver --duration 5
+
+The nodes run ``python -m <module>`` with ``--params-file config/<node>.yaml`` plus one
+generated override file (``--v-d``, ``--seed``, ``--gui``, ``--realtime``). ROS_DOMAIN_ID and
+the other ROS_* variables pass through to every process. Node log lines go to stderr prefixed
+``[node]``; the last line on stdout is a JSON summary (see launch/_monitor.py). Exit code 0
+when every node lived to the end, 1 when one died (or the run stalled), 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import yaml
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _monitor import Monitor  # noqa: E402
+from _process import NodeProcess, ProcessGroup  # noqa: E402
+
+from nbt_common.node_runtime import stop_on_signals  # noqa: E402
+from nbt_common.params import CONFIG_DIR, exit_on_config_error, load  # noqa: E402
+from nbt_supervisor.core import SupervisorParams  # noqa: E402
+
+SIM_BRIDGE = "nbt_sim_bridge.node"
+CONTROL_NODES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("model", ("nbt_model.node",)),
+    ("supervisor", ("nbt_supervisor.node",)),
+    ("path_planner", ("nbt_planning.node", "path_planner")),
+    ("steering", ("nbt_steering.node",)),
+    ("trajectory_planner", ("nbt_planning.node", "trajectory_planner")),
+)
+DRIVER_NAMES = {SIM_BRIDGE: "sim_bridge", "nbt_sim_bridge.mock_driver": "mock_driver"}
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--duration", type=float, default=30.0, help="simulated seconds to run (default 30)")
+    p.add_argument("--seed", type=int, default=0, help="simulation seed (default 0)")
+    p.add_argument("--v-d", type=float, default=None, help="walk velocity V_D [m/s] (default: config/supervisor.yaml)")
+    view = p.add_mutually_exclusive_group()
+    view.add_argument("--headless", dest="gui", action="store_false", help="no window (default)")
+    view.add_argument("--gui", dest="gui", action="store_true", help="open the PyBullet GUI")
+    p.set_defaults(gui=False)
+    p.add_argument("--realtime", action="store_true", help="driver paces to the wall clock (default lockstep)")
+    p.add_argument("--record", type=Path, default=None, metavar="PATH", help="record every topic to a rosbag2 bag")
+    p.add_argument("--driver", default=SIM_BRIDGE, metavar="MODULE",
+                   help=f"driver module run as python -m MODULE (default {SIM_BRIDGE})")
+    p.add_argument("--keep-going", action="store_true", help="a dead node is reported, the rest keeps running")
+    p.add_argument("--respawn", action="store_true", help="restart a node that dies")
+    p.add_argument("--wall-timeout", type=float, default=None,
+                   help="give up after this many wall seconds (default 60 + 20 x duration)")
+    p.add_argument("--trajectory-out", type=Path, default=None, metavar="FILE.npy",
+                   help="save the ground-truth base positions (N, 3) [m]")
+    args = p.parse_args(argv)
+    if not args.duration > 0:
+        p.error("--duration must be > 0")
+    return args
+
+
+def overrides(args: argparse.Namespace) -> dict:
+    """Params-file content carrying the command-line choices (later files override earlier)."""
+    mode = "realtime" if args.realtime else "lockstep"
+    out: dict = {
+        "sim_bridge": {"ros__parameters": {"seed": args.seed, "gui": bool(args.gui), "mode": mode}},
+        "mock_driver": {"ros__parameters": {"mode": mode}},
+    }
+    if args.v_d is not None:
+        out["supervisor"] = {"ros__parameters": {"v_d": args.v_d}}
+    return out
+
+
+def node_processes(args: argparse.Namespace, override_file: Path) -> list[NodeProcess]:
+    driver_name = DRIVER_NAMES.get(args.driver, args.driver.rsplit(".", 1)[-1])
+    nodes = [(driver_name, (args.driver,)), *CONTROL_NODES]
+    out = []
+    if args.record is not None:
+        out.append(NodeProcess("recorder", [sys.executable, "-m", "nbt_tools.recorder", "--output", str(args.record)]))
+    for name, module in nodes:
+        params = [CONFIG_DIR / f"{name}.yaml", override_file]
+        argv = [sys.executable, "-m", *module]
+        for path in params:
+            if path.exists():
+                argv += ["--params-file", str(path)]
+        out.append(NodeProcess(name, argv))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    with exit_on_config_error("walk"):
+        t_s = load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml").t_s
+    wall_timeout = args.wall_timeout if args.wall_timeout is not None else 60.0 + 20.0 * args.duration
+    stop = stop_on_signals()
+    with tempfile.TemporaryDirectory(prefix="nbt_walk_") as tmp:
+        override_file = Path(tmp) / "overrides.yaml"
+        override_file.write_text(yaml.safe_dump(overrides(args)))
+        group = ProcessGroup(node_processes(args, override_file), respawn=args.respawn)
+        context = Context()
+        rclpy.init(context=context)
+        monitor = Monitor(context, t_s)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(monitor)
+        group.start()
+        started = time.monotonic()
+        timed_out = False
+        died: list[str] = []
+        try:
+            while not stop and monitor.sim_ns < args.duration * 1e9:
+                executor.spin_once(timeout_sec=0.05)
+                died += [n.name for n in group.poll()]
+                if died and not (args.keep_going or args.respawn):
+                    break
+                if time.monotonic() - started > wall_timeout:
+                    print(f"[launch] wall timeout after {wall_timeout:.0f} s", file=sys.stderr)
+                    timed_out = True
+                    break
+        finally:
+            codes = group.stop()
+            summary = monitor.summary()
+            executor.shutdown()
+            monitor.destroy_node()
+            context.try_shutdown()
+    failed_at_stop = [name for name, code in codes.items() if code not in (0, None)]
+    summary.update(nodes_died=sorted(set(died)), nodes_failed_at_stop=failed_at_stop, timed_out=timed_out,
+                   respawns={n.name: n.respawns for n in group.nodes if n.respawns})
+    if args.trajectory_out is not None:
+        np.save(args.trajectory_out, np.array(monitor.positions).reshape(-1, 3))
+    print(json.dumps(summary), flush=True)
+    return 1 if died or failed_at_stop or timed_out else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

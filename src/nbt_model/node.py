@@ -1,0 +1,123 @@
+"""rclpy node ``model``: the converter, the body-angle estimate and the IK of Fig. 7.1.
+
+Per tick k (lockstep, docs/interfaces.md), two stages:
+
+1. /joint_states and /imu/data of tick k -> P_m = FK(theta_J,m) (the converter, ch. 12) and
+   theta_N,m (roll, pitch, yaw of the IMU orientation, about x, y, z of {1}), both stamped t_k.
+2. P_T of tick k -> theta_J = IK(P_T) per leg (closed form, eq. 10.1 corrected), published as
+   /nbt/joint_commands stamped t_k. A leg whose target is unreachable keeps its last valid
+   command (logged, rate-limited); before the first valid command the measured angles are held.
+   Every command is finite and inside the joint limits of config/nbt_description.yaml (the
+   URDF's): IK solutions within the kinematics' round-off tolerance of a limit are set onto it.
+
+tau_J (effort) is left empty: no torque feed-forward yet (the driver runs position control).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from rclpy.context import Context
+from rclpy.node import Node
+
+from nbt_common import LEGS, messages, topics
+from nbt_common.lockstep import Tick
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.params import param
+from nbt_common.ros_params import declare_parameter_set
+from nbt_model.geometry import DESCRIPTION, LEG_JOINT_NAMES
+from nbt_model.kinematics import LIMIT_TOLERANCE_RAD, UnreachableTarget, inverse, measured_foot_positions
+from nbt_model.urdf_gen import BODY_JOINT_NAMES
+
+__all__ = ["ModelParams", "ModelNode", "within_limits", "main"]
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Parameters of the model node (node ``model``)."""
+
+    t_s: float = param(0.01, "control period; shared with the other control nodes", unit="s", min=1e-4, max=1.0,
+                       ref="ch. 18")
+
+
+def within_limits(q: np.ndarray, limits: np.ndarray = DESCRIPTION.limits_array()) -> np.ndarray | None:
+    """Joint angles (4, 3) set onto the limits (4, 3, 2) where they exceed them by round-off only
+    (LIMIT_TOLERANCE_RAD); None when an angle is non-finite or truly outside."""
+    lo, hi = limits[..., 0], limits[..., 1]
+    if not np.all(np.isfinite(q)) or np.any(q < lo - LIMIT_TOLERANCE_RAD) or np.any(q > hi + LIMIT_TOLERANCE_RAD):
+        return None
+    return np.minimum(np.maximum(q, lo), hi)
+
+
+class ModelNode(Node):
+    """Converter, body-angle estimate and inverse kinematics as a lockstep node."""
+
+    NODE_NAME = "model"
+    PARAMS = ModelParams
+
+    def __init__(self, params: ModelParams, *, context: Context, options: argparse.Namespace) -> None:
+        super().__init__(**node_kwargs(type(self), context, options))
+        declare_parameter_set(self, params)
+        self.reject = RateLimitedLog(self.get_logger().warning)
+        self._pub_p_m = publisher(self, topics.P_M)
+        self._pub_theta = publisher(self, topics.BODY_ANGLE)
+        self._pub_cmd = publisher(self, topics.JOINT_COMMANDS)
+        self._command: np.ndarray | None = None
+        """Last valid joint command (4, 3) [rad]."""
+        self.sensors = TickedInputs(self, {
+            "joints": (topics.JOINT_STATES, lambda m: messages.decode_joints(
+                m, LEG_JOINT_NAMES, "/joint_states", optional=BODY_JOINT_NAMES).position.reshape(4, 3)),
+            "imu": (topics.IMU, messages.decode_imu),
+        }, self._sensor_tick, self.reject)
+        self.commands = TickedInputs(self, {
+            "p_t": (topics.P_T, lambda m: messages.decode_feet(m, "P_T").positions),
+        }, self._command_tick, self.reject)
+
+    def _sensor_tick(self, tick: Tick) -> None:
+        q_m = tick.values["joints"]
+        stamp = tick.stamp_ns
+        assert stamp is not None
+        if self._command is None:
+            self._command = within_limits(q_m)
+        self._pub_p_m.publish(messages.encode_feet(measured_foot_positions(q_m), stamp))
+        theta = messages.body_angle_from_quaternion(*tick.values["imu"].orientation)
+        self._pub_theta.publish(messages.encode_body_angle(theta, stamp))
+
+    def _command_tick(self, tick: Tick) -> None:
+        stamp = tick.stamp_ns
+        assert stamp is not None
+        q = self.solve(tick.values["p_t"])
+        if q is None:
+            self.reject("no_command", "no valid joint command yet (measured angles outside the limits)")
+            return
+        self._pub_cmd.publish(messages.encode_joints(LEG_JOINT_NAMES, stamp, q.ravel()))
+
+    def solve(self, p_t: np.ndarray) -> np.ndarray | None:
+        """IK of P_T (4, 3) per leg; unreachable legs keep their last valid angles."""
+        last = self._command
+        out = np.empty((len(LEGS), 3)) if last is None else last.copy()
+        for i, leg in enumerate(LEGS):
+            try:
+                out[i] = inverse(leg, p_t[i], None if last is None else last[i])
+            except UnreachableTarget as exc:
+                self.reject("unreachable", str(exc))
+                if last is None:
+                    return None
+        q = within_limits(out)
+        if q is None:
+            self.reject("out_of_limits", f"IK result {out.tolist()} outside the joint limits")
+            return last
+        self._command = q
+        return q
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(ModelNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""rclpy nodes ``path_planner`` and ``trajectory_planner`` over the nbt_planning cores (ch. 14, 15).
+
+Run one with ``python -m nbt_planning.node path_planner`` or ``... trajectory_planner``
+(also ``python -m nbt_planning.path_planner_node`` style entry points: see :func:`main`).
+
+Per tick k (lockstep, docs/interfaces.md):
+
+- path_planner: A_D, V_D, F_D of tick k (FIFO), t_k from /nbt/body_angle -> P_P with
+  header.stamp = start of the period, time_from_start = t_dP.
+- trajectory_planner: F_D and P_B of tick k (FIFO), P_m of tick k (its stamp is t_k) ->
+  P_T stamped t_k with velocities and accelerations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from rclpy.context import Context
+from rclpy.node import Node
+
+from nbt_common import messages, topics
+from nbt_common.lockstep import Tick
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.ros_params import declare_parameter_set
+from nbt_planning.path_planner import PathPlanner, PathPlannerParams
+from nbt_planning.signals import F_D_VALUES
+from nbt_planning.trajectory_planner import TrajectoryPlanner, TrajectoryPlannerParams
+
+__all__ = ["PathPlannerNode", "TrajectoryPlannerNode", "main"]
+
+A_D_VALUES = (0, 1)
+
+
+class PathPlannerNode(Node):
+    """Path planner (ch. 15) as a lockstep node."""
+
+    NODE_NAME = "path_planner"
+    PARAMS = PathPlannerParams
+
+    def __init__(self, params: PathPlannerParams, *, context: Context, options: argparse.Namespace) -> None:
+        super().__init__(**node_kwargs(type(self), context, options))
+        declare_parameter_set(self, params)
+        self.core = PathPlanner(params)
+        self.reject = RateLimitedLog(self.get_logger().warning)
+        self._pub = publisher(self, topics.P_P)
+        self._last = None
+        self.inputs = TickedInputs(self, {
+            "a_d": (topics.A_D, lambda m: messages.decode_uint8(m, A_D_VALUES, "A_D")),
+            "v_d": (topics.V_D, lambda m: messages.decode_float(m, "V_D")),
+            "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
+            "tick": (topics.BODY_ANGLE, lambda m: None),
+        }, self._tick, self.reject)
+
+    def _tick(self, tick: Tick) -> None:
+        v = tick.values
+        assert tick.stamp_ns is not None
+        try:
+            plan = self.core.step(tick.stamp_ns / 1e9, a_d=v["a_d"], v_d=v["v_d"], f_d=v["f_d"])
+            msg = messages.encode_feet(plan.p_p, round(plan.period_start * 1e9), plan.t_dp)
+        except ValueError as exc:  # the core refused the inputs: repeat the last output
+            self.reject(type(exc).__name__, str(exc))
+            msg = self._last
+            if msg is None:
+                return
+        self._last = msg
+        self._pub.publish(msg)
+
+
+class TrajectoryPlannerNode(Node):
+    """Trajectory planner (ch. 14) as a lockstep node."""
+
+    NODE_NAME = "trajectory_planner"
+    PARAMS = TrajectoryPlannerParams
+
+    def __init__(self, params: TrajectoryPlannerParams, *, context: Context,
+                 options: argparse.Namespace) -> None:
+        super().__init__(**node_kwargs(type(self), context, options))
+        declare_parameter_set(self, params)
+        self.core = TrajectoryPlanner(params)
+        self.reject = RateLimitedLog(self.get_logger().warning)
+        self._pub = publisher(self, topics.P_T)
+        self._last = None
+        self.inputs = TickedInputs(self, {
+            "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
+            "p_b": (topics.P_B, lambda m: messages.decode_feet(m, "P_B")),
+            "p_m": (topics.P_M, lambda m: messages.decode_feet(m, "P_m").positions),
+        }, self._tick, self.reject)
+
+    def _tick(self, tick: Tick) -> None:
+        v = tick.values
+        stamp = tick.stamp_ns
+        assert stamp is not None
+        p_b = v["p_b"]
+        try:
+            t_b = max(0, stamp - p_b.stamp_ns) / 1e9  # t_B = now - period start
+            sp = self.core.step(stamp / 1e9, f_d=v["f_d"], p_b=p_b.positions, t_db=p_b.duration_s,
+                                t_b=t_b, p_m=v["p_m"])
+            msg = messages.encode_feet(sp.p_t, stamp, 0.0, sp.v_t, sp.a_t)
+        except ValueError as exc:  # hold the last set-point, re-stamped for this tick
+            self.reject(type(exc).__name__, str(exc))
+            if self._last is None:
+                return
+            msg = self._last
+            msg.header.stamp = messages.ns_to_stamp(stamp)
+        self._last = msg
+        self._pub.publish(msg)
+
+
+NODES = {cls.NODE_NAME: cls for cls in (PathPlannerNode, TrajectoryPlannerNode)}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m nbt_planning.node {path_planner|trajectory_planner} [options]``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] not in NODES:
+        print(f"usage: python -m nbt_planning.node {{{'|'.join(NODES)}}} [options]", file=sys.stderr)
+        return 2
+    return run(NODES[argv[0]], argv[1:])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,244 @@
+"""The driver side of the lockstep tick protocol, shared by the sim bridge and the mock driver.
+
+A driver owns time (docs/interfaces.md, docs/hardware_interface.md). :class:`DriverNode` runs
+a :class:`Plant` (the PyBullet world, a mock that mirrors commands, later a Dynamixel bus: the
+ros2_control split of read/write hardware behind one loop) and:
+
+- lockstep (default): publishes /clock and the sensors of tick k stamped t_k = k t_s, then waits
+  for /nbt/joint_commands stamped t_k, applies it and steps the plant to t_{k+1}. Commands with
+  another stamp are dropped. A missed wall deadline (``lockstep_deadline_s``; the first tick
+  waits ``startup_timeout_s`` for the graph to come up) steps without a new command.
+- realtime: steps on a wall timer every t_s with the newest valid command.
+
+Watchdog: when no valid command arrived for ``command_timeout_s`` (sim time in lockstep, wall
+time in realtime) the plant holds the stand pose until commands return. Invalid commands
+(unknown or missing joints, non-finite, outside the joint limits) are rejected as a whole and
+logged, rate-limited.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from nbt_common import LEGS, messages, topics
+from nbt_common.node_runtime import RateLimitedLog, publisher
+from nbt_common.params import param
+from nbt_common.ros_params import declare_parameter_set
+from nbt_model.geometry import LEFT_LEGS, LEG_JOINT_NAMES, joint_names
+from nbt_model.kinematics import inverse
+from nbt_model.urdf_gen import BODY_JOINT_NAMES, URDF_PATH
+
+__all__ = ["DriverParams", "Reading", "Plant", "DriverNode", "stand_pose"]
+
+POLL_PERIOD_S = 0.005
+"""Wall period of the lockstep deadline check [s]; the deadline resolution."""
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    """Parameters every driver shares (tick protocol, watchdog, stand pose)."""
+
+    control_period_s: float = param(0.01, "control tick t_s; equals the control nodes' t_s", unit="s",
+                                    min=1e-4, max=1.0, ref="ch. 18")
+    mode: str = param("lockstep", "lockstep: wait for each tick's command; realtime: pace to the wall clock",
+                      choices=("lockstep", "realtime"))
+    lockstep_deadline_s: float = param(2.0, "wall time a tick waits for its command before stepping without",
+                                       unit="s", min=0.01, max=600.0)
+    startup_timeout_s: float = param(60.0, "wall time the first tick waits for the graph's first command",
+                                     unit="s", min=0.01, max=3600.0)
+    command_timeout_s: float = param(0.1, "watchdog: without a valid command this long (sim time in lockstep, "
+                                     "wall time in realtime) hold the stand pose", unit="s", min=0.0, max=60.0)
+    stand_foot_m: tuple[float, ...] = param(
+        [0.135, -0.02585, 0.0152], "stand pose foot point x, y, |z| in {xx0} (+z left legs, -z right legs); "
+        "equals the path planner's F_D = 0 targets", unit="m", length=3, min=-0.2, max=0.2, ref="eq. 15.6")
+
+
+def stand_pose(params: DriverParams) -> dict[str, float]:
+    """Joint angles [rad] of the stand pose (IK of ``stand_foot_m``), body joints at 0."""
+    x, y, z = params.stand_foot_m
+    pose = {name: 0.0 for name in BODY_JOINT_NAMES}
+    for leg in LEGS:
+        q = inverse(leg, [x, y, z if leg in LEFT_LEGS else -z])
+        pose.update(zip(joint_names(leg), q.tolist()))
+    return pose
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One tick's measurements (SI; vectors in base_link unless named _world)."""
+
+    joint_names: tuple[str, ...]
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    orientation_xyzw: np.ndarray
+    angular_velocity: np.ndarray
+    specific_force: np.ndarray
+    foot_force_world: Mapping[str, np.ndarray]
+    base_position_world: np.ndarray | None = None
+    """Ground truth (simulation only): base_link origin [m] ..."""
+    base_velocity_world: np.ndarray | None = None
+    """... its linear velocity [m/s] and angular velocity [rad/s] in the world."""
+    base_angular_velocity_world: np.ndarray | None = None
+
+
+class Plant(Protocol):
+    """What a driver drives: set joint targets, advance time, read the sensors."""
+
+    def hold(self, positions: Mapping[str, float]) -> None:
+        """Track these joint angles [rad]; raises ValueError (nothing applied) when invalid."""
+
+    def advance(self, seconds: float) -> None:
+        """Let ``seconds`` of (simulated) time pass."""
+
+    def read(self) -> Reading:
+        """Measurements now."""
+
+    def close(self) -> None:
+        """Release resources."""
+
+
+class DriverNode(Node):
+    """Publishes a plant's sensors per tick and applies /nbt/joint_commands (see module doc)."""
+
+    def __init__(self, node_name: str, params: DriverParams, plant: Plant, *, context: Context,
+                 options: argparse.Namespace) -> None:
+        # The driver owns time: its timers run on the wall clock whatever use_sim_time says.
+        super().__init__(node_name, context=context,
+                         parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, False)])
+        self.params = declare_parameter_set(self, params)
+        self.plant = plant
+        self.reject = RateLimitedLog(self.get_logger().warning)
+        self._stand = stand_pose(params)
+        self.plant.hold(self._stand)
+        self._t_s_ns = round(params.control_period_s * 1e9)
+        self._timeout_ns = round(params.command_timeout_s * 1e9)
+        self.k = 0
+        self.missed_deadlines = 0
+        self.stale_commands = 0
+        self._last_valid_ns: int | None = None  # sim time of the last valid command
+        self._last_valid_wall = -float("inf")
+        self._latest: dict[str, float] | None = None
+        self._standing = False
+
+        self._pub = {t.name: publisher(self, t) for t in (
+            topics.JOINT_STATES, topics.IMU, topics.ODOM, topics.CLOCK, topics.ROBOT_DESCRIPTION,
+            *topics.FOOT_LOAD.values())}
+        self._pub[topics.ROBOT_DESCRIPTION.name].publish(messages.encode_string(URDF_PATH.read_text()))
+        self.create_subscription(topics.JOINT_COMMANDS.type, topics.JOINT_COMMANDS.name, self._on_command,
+                                 topics.JOINT_COMMANDS.qos)
+        if params.mode == "lockstep":
+            self._deadline = time.monotonic() + params.startup_timeout_s
+            self.create_timer(POLL_PERIOD_S, self._check_deadline)
+        else:
+            self.create_timer(params.control_period_s, self._realtime_tick)
+        self._publish_tick()
+
+    @property
+    def t_k_ns(self) -> int:
+        return self.k * self._t_s_ns
+
+    def _publish_tick(self) -> None:
+        r = self.plant.read()
+        stamp = self.t_k_ns
+        pub = self._pub
+        pub[topics.CLOCK.name].publish(messages.encode_clock(stamp))
+        pub[topics.JOINT_STATES.name].publish(
+            messages.encode_joints(r.joint_names, stamp, r.position, r.velocity, r.effort))
+        pub[topics.IMU.name].publish(
+            messages.encode_imu(stamp, r.orientation_xyzw, r.angular_velocity, r.specific_force))
+        for leg in LEGS:
+            pub[topics.FOOT_LOAD[leg].name].publish(messages.encode_foot_load(leg, r.foot_force_world[leg], stamp))
+        if r.base_position_world is not None:
+            rot = _rotation(r.orientation_xyzw)
+            pub[topics.ODOM.name].publish(messages.encode_odom(
+                stamp, r.base_position_world, r.orientation_xyzw,
+                rot.T @ r.base_velocity_world, rot.T @ r.base_angular_velocity_world))
+
+    def _decode(self, msg) -> dict[str, float] | None:
+        try:
+            sample = messages.decode_joints(msg, LEG_JOINT_NAMES, "/nbt/joint_commands", optional=BODY_JOINT_NAMES)
+        except messages.MessageError as exc:
+            self.reject(exc.kind, str(exc))
+            return None
+        return dict(zip(LEG_JOINT_NAMES, sample.position.tolist()))
+
+    def _apply(self, command: dict[str, float] | None) -> bool:
+        """Hand a command to the plant; False when there is none or the plant refuses it."""
+        if command is None:
+            return False
+        try:
+            self.plant.hold(command)
+        except ValueError as exc:
+            self.reject(type(exc).__name__, str(exc))
+            return False
+        self._standing = False
+        return True
+
+    def _on_command(self, msg) -> None:
+        stamp = messages.stamp_to_ns(msg.header.stamp)
+        if self.params.mode == "realtime":
+            command = self._decode(msg)
+            if command is not None:
+                self._latest, self._last_valid_wall = command, time.monotonic()
+            return
+        if stamp != self.t_k_ns:
+            self.stale_commands += 1
+            self.reject("stale_stamp", f"command stamped {stamp} ns while waiting for t_k = {self.t_k_ns} ns")
+            return
+        if self._apply(self._decode(msg)):
+            self._last_valid_ns = stamp
+        self._step(stale=self._lockstep_expired())
+
+    def _lockstep_expired(self) -> bool:
+        """Watchdog in sim time: the last valid command is older than command_timeout_s."""
+        last = self._last_valid_ns if self._last_valid_ns is not None else 0
+        return self.t_k_ns - last > self._timeout_ns
+
+    def _check_deadline(self) -> None:
+        if time.monotonic() < self._deadline:
+            return
+        self.missed_deadlines += 1
+        self.reject("missed_deadline", f"no command for t_k = {self.t_k_ns / 1e9:.3f} s within the deadline")
+        self._step(stale=self._lockstep_expired())
+
+    def _step(self, stale: bool) -> None:
+        if stale and not self._standing:
+            self.get_logger().warning("watchdog: no valid command, holding the stand pose")
+            self.plant.hold(self._stand)
+            self._standing = True
+        self.plant.advance(self.params.control_period_s)
+        self.k += 1
+        self._publish_tick()
+        self._deadline = time.monotonic() + self.params.lockstep_deadline_s
+
+    def _realtime_tick(self) -> None:
+        fresh = time.monotonic() - self._last_valid_wall <= self.params.command_timeout_s
+        if fresh:
+            self._apply(self._latest)
+        self._step(stale=not fresh and self.k > 0)
+
+    def close(self) -> None:
+        self.get_logger().info(
+            f"stopped at t = {self.t_k_ns / 1e9:.3f} s after {self.k} ticks; missed deadlines "
+            f"{self.missed_deadlines}, stale commands {self.stale_commands}, rejections {self.reject.counts}")
+        self.plant.close()
+
+
+def _rotation(q_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = q_xyzw / np.linalg.norm(q_xyzw)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])

@@ -1,0 +1,99 @@
+"""rclpy node ``mock_driver``: a hardware stand-in that mirrors commands to states (ros2_control style).
+
+The commanded joint angles become the measured ones at the next tick (rates by difference,
+efforts 0); the IMU is level and still (specific force (0, 0, g)); each foot carries a quarter
+of the weight, m g / 4. No ground truth (/odom). Same tick protocol, watchdog and joint-limit
+checks as the sim bridge (nbt_sim_bridge.lockstep_driver), so ``launch/walk.py --driver
+nbt_sim_bridge.mock_driver`` runs the whole graph without physics and ``launch/check_driver.py``
+has a reference implementation to pass.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from rclpy.context import Context
+
+from nbt_common import LEGS
+from nbt_common.node_runtime import run
+from nbt_common.params import param
+from nbt_model.geometry import DESCRIPTION, joint_names
+from nbt_model.urdf_gen import GRAVITY, JOINT_NAMES
+from nbt_sim_bridge.lockstep_driver import DriverNode, DriverParams, Reading, stand_pose
+
+__all__ = ["MockDriverParams", "MirrorPlant", "MockDriverNode", "main"]
+
+
+@dataclass(frozen=True)
+class MockDriverParams(DriverParams):
+    """Parameters of the mock driver (node ``mock_driver``)."""
+
+    mass_kg: float = param(1.3376, "robot mass carried by the feet (m g / 4 each)", unit="kg", min=0.0,
+                           max=100.0, ref="Table 3.1")
+
+
+class MirrorPlant:
+    """Commanded positions mirrored to the measured ones; level IMU; equal foot loads.
+
+    Starts standing in the stand pose.
+    """
+
+    def __init__(self, params: MockDriverParams) -> None:
+        self.params = params
+        self._limits = {name: tuple(DESCRIPTION.joint_limits[leg][i])
+                        for leg in LEGS for i, name in enumerate(joint_names(leg))}
+        self._target = {name: 0.0 for name in JOINT_NAMES}
+        self._target.update(stand_pose(params))
+        self._q = np.array([self._target[n] for n in JOINT_NAMES])
+        self._qd = np.zeros(len(JOINT_NAMES))
+
+    def hold(self, positions: Mapping[str, float]) -> None:
+        for name, value in positions.items():
+            if name not in self._target:
+                raise ValueError(f"unknown joint {name!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"{name}: non-finite target {value!r}")
+            lo, hi = self._limits.get(name, (-math.inf, math.inf))
+            if not lo <= value <= hi:
+                raise ValueError(f"{name}: target {value!r} rad outside [{lo}, {hi}]")
+        self._target.update(positions)
+
+    def advance(self, seconds: float) -> None:
+        q = np.array([self._target[n] for n in JOINT_NAMES])
+        self._qd = (q - self._q) / seconds
+        self._q = q
+
+    def read(self) -> Reading:
+        load = np.array([0.0, 0.0, self.params.mass_kg * GRAVITY / len(LEGS)])
+        return Reading(
+            joint_names=JOINT_NAMES, position=self._q.copy(), velocity=self._qd.copy(),
+            effort=np.zeros(len(JOINT_NAMES)), orientation_xyzw=np.array([0.0, 0.0, 0.0, 1.0]),
+            angular_velocity=np.zeros(3), specific_force=np.array([0.0, 0.0, GRAVITY]),
+            foot_force_world={leg: load for leg in LEGS},
+        )
+
+    def close(self) -> None:
+        pass
+
+
+class MockDriverNode(DriverNode):
+    """The mirror plant as a driver node."""
+
+    NODE_NAME = "mock_driver"
+    PARAMS = MockDriverParams
+
+    def __init__(self, params: MockDriverParams, *, context: Context, options: argparse.Namespace) -> None:
+        super().__init__(self.NODE_NAME, params, MirrorPlant(params), context=context, options=options)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(MockDriverNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,115 @@
+"""rclpy node ``sim_bridge``: the PyBullet NBT (nbt_sim_bridge.physics) behind the driver contract.
+
+Loads urdf/nbt.urdf, steps physics at the fixed ``physics_time_step_s`` (an integer number of
+steps per control tick), applies /nbt/joint_commands by DX-113-like position control, publishes
+/joint_states, /imu/data, /nbt/foot_load/*, ground truth /odom, /clock and /robot_description.
+Lockstep by default, realtime on request; headless by default, ``--gui`` opens PyBullet's window.
+See nbt_sim_bridge.lockstep_driver and docs/hardware_interface.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+from rclpy.context import Context
+
+from nbt_common import LEGS
+from nbt_common.node_runtime import run
+from nbt_common.params import ConfigError, param
+from nbt_sim_bridge.lockstep_driver import DriverNode, DriverParams, Reading, stand_pose
+from nbt_sim_bridge.physics import PhysicsWorld
+
+__all__ = ["SimBridgeParams", "PhysicsPlant", "SimBridgeNode", "main"]
+
+
+@dataclass(frozen=True)
+class SimBridgeParams(DriverParams):
+    """Parameters of the sim bridge (node ``sim_bridge``)."""
+
+    physics_time_step_s: float = param(0.002, "fixed physics step; control_period_s must be a whole multiple",
+                                       unit="s", min=1e-5, max=0.1)
+    gui: bool = param(False, "open the PyBullet GUI (headless otherwise)")
+    seed: int = param(0, "seed of the simulation's random generators (measurement noise)", min=0)
+    solver_iterations: int = param(50, "PyBullet constraint solver iterations per step", min=1, max=1000)
+    position_gain_per_s: float = param(72.0, "position-control stiffness per second (PyBullet positionGain "
+                                       "= this x physics_time_step_s)", unit="1/s", min=0.1, max=1e5)
+    floor_lateral_friction: float = param(1.0, "floor friction (PyBullet multiplies it with the foot's)",
+                                          min=0.0, max=10.0)
+    joint_angle_noise_rad: float = param(0.0, "amplitude of uniform white noise on the measured joint "
+                                         "angles (the physics keeps the truth)", unit="rad", min=0.0, max=1.0,
+                                         ref="sec. 18.3")
+
+    def __post_init__(self) -> None:
+        n = round(self.control_period_s / self.physics_time_step_s)
+        if n < 1 or abs(n * self.physics_time_step_s - self.control_period_s) > 1e-9 * self.control_period_s:
+            raise ConfigError("<set>", "physics_time_step_s", self.physics_time_step_s,
+                              f"control_period_s={self.control_period_s} is not a whole multiple of it")
+
+    @property
+    def steps_per_tick(self) -> int:
+        return round(self.control_period_s / self.physics_time_step_s)
+
+
+class PhysicsPlant:
+    """The PhysicsWorld as a driver Plant."""
+
+    def __init__(self, params: SimBridgeParams) -> None:
+        self.params = params
+        self.world = PhysicsWorld(
+            time_step=params.physics_time_step_s, gui=params.gui, seed=params.seed,
+            solver_iterations=params.solver_iterations, position_gain_per_s=params.position_gain_per_s,
+            floor_lateral_friction=params.floor_lateral_friction, joint_angle_noise_rad=params.joint_angle_noise_rad,
+        )
+        self.world.reset(stand_pose(params))
+
+    def hold(self, positions: Mapping[str, float]) -> None:
+        self.world.set_joint_targets(positions)
+
+    def advance(self, seconds: float) -> None:
+        self.world.step(self.params.steps_per_tick)
+
+    def read(self) -> Reading:
+        joints = self.world.joint_states()
+        imu = self.world.imu()
+        base = self.world.base_state()
+        forces = self.world.foot_contact_forces()
+        return Reading(
+            joint_names=joints.names, position=joints.positions, velocity=joints.velocities, effort=joints.efforts,
+            orientation_xyzw=imu.orientation_xyzw, angular_velocity=imu.angular_velocity_body,
+            specific_force=imu.specific_force_body, foot_force_world={leg: forces[leg].total for leg in LEGS},
+            base_position_world=base.position, base_velocity_world=base.linear_velocity,
+            base_angular_velocity_world=base.angular_velocity,
+        )
+
+    def close(self) -> None:
+        self.world.close()
+
+
+class SimBridgeNode(DriverNode):
+    """The PyBullet simulation as a driver node."""
+
+    NODE_NAME = "sim_bridge"
+    PARAMS = SimBridgeParams
+
+    @staticmethod
+    def add_arguments(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--gui", action="store_true", help="open the PyBullet GUI (overrides gui)")
+        parser.add_argument("--realtime", action="store_true", help="pace to the wall clock (overrides mode)")
+
+    def __init__(self, params: SimBridgeParams, *, context: Context, options: argparse.Namespace) -> None:
+        if getattr(options, "gui", False):
+            params = replace(params, gui=True)
+        if getattr(options, "realtime", False):
+            params = replace(params, mode="realtime")
+        super().__init__(self.NODE_NAME, params, PhysicsPlant(params), context=context, options=options)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(SimBridgeNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

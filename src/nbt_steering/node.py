@@ -1,0 +1,75 @@
+"""rclpy node ``steering`` over :class:`nbt_steering.core.Steering` (ch. 16).
+
+Per tick k (lockstep, docs/interfaces.md): P_P, theta_D and F_D of tick k (FIFO), theta_N,m of
+tick k (/nbt/body_angle, whose stamp is t_k) -> P_B (header.stamp = P_P's period start,
+time_from_start = t_dB) and A_B, exactly once per tick. t_P = t_k - P_P's stamp.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from rclpy.context import Context
+from rclpy.node import Node
+
+from nbt_common import messages, topics
+from nbt_common.lockstep import Tick
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.ros_params import declare_parameter_set
+from nbt_planning.signals import F_D_VALUES
+from nbt_steering.core import A_B_NONE, A_B_START_WALK, A_B_STOP_WALK, Steering, SteeringParams
+
+__all__ = ["SteeringNode", "main"]
+
+A_B_VALUES = (A_B_NONE, A_B_STOP_WALK, A_B_START_WALK)
+
+
+class SteeringNode(Node):
+    """Steering controller (ch. 16) as a lockstep node."""
+
+    NODE_NAME = "steering"
+    PARAMS = SteeringParams
+
+    def __init__(self, params: SteeringParams, *, context: Context, options: argparse.Namespace) -> None:
+        super().__init__(**node_kwargs(type(self), context, options))
+        declare_parameter_set(self, params)
+        self.core = Steering(params)
+        self.reject = RateLimitedLog(self.get_logger().warning)
+        self._pub_p_b = publisher(self, topics.P_B)
+        self._pub_a_b = publisher(self, topics.A_B)
+        self._last = None
+        self.inputs = TickedInputs(self, {
+            "p_p": (topics.P_P, lambda m: messages.decode_feet(m, "P_P")),
+            "theta_d": (topics.THETA_D, lambda m: messages.decode_vector3(m, "theta_D")),
+            "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
+            "theta": (topics.BODY_ANGLE, lambda m: messages.decode_body_angle(m)[1]),
+        }, self._tick, self.reject)
+
+    def _tick(self, tick: Tick) -> None:
+        v = tick.values
+        assert tick.stamp_ns is not None
+        p_p = v["p_p"]
+        try:
+            t_p = max(0, tick.stamp_ns - p_p.stamp_ns) / 1e9
+            out = self.core.step(p_p=p_p.positions, t_dp=p_p.duration_s, t_p=t_p, theta_nm=v["theta"],
+                                 theta_d=v["theta_d"], f_d=v["f_d"])
+            msgs = (messages.encode_feet(out.p_b, p_p.stamp_ns, out.t_db),
+                    messages.encode_uint8(out.a_b, A_B_VALUES, "A_B"))
+        except ValueError as exc:  # the core refused the inputs: repeat the last outputs
+            self.reject(type(exc).__name__, str(exc))
+            msgs = self._last
+            if msgs is None:
+                return
+        self._last = msgs
+        self._pub_p_b.publish(msgs[0])
+        self._pub_a_b.publish(msgs[1])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(SteeringNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

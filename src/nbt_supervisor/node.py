@@ -1,0 +1,96 @@
+"""rclpy node ``supervisor`` over :class:`nbt_supervisor.core.Supervisor` (ch. 5, 17).
+
+Per tick k (lockstep, docs/interfaces.md): inputs theta_N,m and P_m of tick k, the four foot
+loads of tick k, and the feedback A_B, P_B (t_dB, t_B) of tick k-1 (FIFOs pre-seeded: A_B = 0,
+P_B = P_m, t_dB = t_B = 0 at tick 0). Outputs, exactly once per tick: A_D, V_D, F_D, theta_D;
+the state A-F on change (latched).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+from rclpy.context import Context
+from rclpy.node import Node
+
+from nbt_common import LEGS, messages, topics
+from nbt_common.lockstep import Tick
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.ros_params import declare_parameter_set
+from nbt_steering.core import A_B_NONE
+from nbt_supervisor.core import STATES, Supervisor, SupervisorParams
+
+__all__ = ["SupervisorNode", "main"]
+
+A_B_VALUES = (0, 1, 2)
+A_D_VALUES = (0, 1)
+F_D_VALUES = (0, 1, 2, 3)
+_FEEDBACK_SEED = None
+"""P_B before the steering controller's first output: the supervisor takes P_m instead."""
+
+
+class SupervisorNode(Node):
+    """Supervisor (Fig. 5.3) as a lockstep node."""
+
+    NODE_NAME = "supervisor"
+    PARAMS = SupervisorParams
+
+    def __init__(self, params: SupervisorParams, *, context: Context, options: argparse.Namespace) -> None:
+        super().__init__(**node_kwargs(type(self), context, options))
+        self.params = declare_parameter_set(self, params)
+        self.core = Supervisor(params)
+        self.reject = RateLimitedLog(self.get_logger().warning)
+        self._pub = {t.name: publisher(self, t) for t in
+                     (topics.A_D, topics.V_D, topics.F_D, topics.THETA_D, topics.SUPERVISOR_STATE)}
+        self._state: str | None = None
+        self._last = None
+        self._t_s_ns = round(params.t_s * 1e9)
+        inputs = {
+            "theta": (topics.BODY_ANGLE, lambda m: messages.decode_body_angle(m)[1]),
+            "p_m": (topics.P_M, lambda m: messages.decode_feet(m, "P_m").positions),
+            "a_b": (topics.A_B, lambda m: messages.decode_uint8(m, A_B_VALUES, "A_B")),
+            "p_b": (topics.P_B, lambda m: messages.decode_feet(m, "P_B")),
+        }
+        for leg in LEGS:
+            inputs[f"load_{leg}"] = (topics.FOOT_LOAD[leg], lambda m: messages.decode_foot_load(m)[1])
+        self.inputs = TickedInputs(self, inputs, self._tick, self.reject,
+                                   seeds={"a_b": A_B_NONE, "p_b": _FEEDBACK_SEED})
+
+    def _tick(self, tick: Tick) -> None:
+        v = tick.values
+        assert tick.stamp_ns is not None
+        p_b = v["p_b"]
+        if p_b is _FEEDBACK_SEED:
+            p_b_arr, t_db, t_b = v["p_m"], 0.0, 0.0
+        else:
+            p_b_arr = p_b.positions
+            t_db, t_b = p_b.duration_s, max(0, tick.stamp_ns - self._t_s_ns - p_b.stamp_ns) / 1e9
+        load = np.array([v[f"load_{leg}"][2] for leg in LEGS])  # vertical component [N]
+        try:
+            out = self.core.step(tick.stamp_ns / 1e9, a_b=v["a_b"], p_b=p_b_arr, t_db=t_db, t_b=t_b,
+                                 p_m=v["p_m"], theta_nm=v["theta"], foot_load=load)
+        except ValueError as exc:  # the core refused the inputs: repeat the last outputs
+            self.reject(type(exc).__name__, str(exc))
+            out = self._last
+            if out is None:
+                return
+        self._last = out
+        self._pub[topics.A_D.name].publish(messages.encode_uint8(out.a_d, A_D_VALUES, "A_D"))
+        self._pub[topics.V_D.name].publish(messages.encode_float(out.v_d, "V_D"))
+        self._pub[topics.F_D.name].publish(messages.encode_uint8(out.f_d, F_D_VALUES, "F_D"))
+        self._pub[topics.THETA_D.name].publish(messages.encode_vector3(out.theta_d, "theta_D"))
+        if out.state != self._state:
+            assert out.state in STATES
+            self._state = out.state
+            self._pub[topics.SUPERVISOR_STATE.name].publish(messages.encode_string(out.state))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(SupervisorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -196,11 +196,12 @@ Candidate = tuple[float, float, float]
 
 
 def _candidates(px: float, py: float, pz: float, s: float, d: RobotDescription) -> list[Candidate]:
-    """The closed-form solutions with |theta2| <= pi/2 (theta3A >= 0 first), [] if none is real.
+    """The closed-form solutions (theta3A >= 0 first; one at theta3A = 0), [] if none is real.
 
     theta2 from A sin(theta2) + B cos(theta2) = C (eq. B.5c rewritten, erratum 4), with
     A = K = |P|^2 - l1^2 - r^2 + l2^2, B = -2 l1 P_z, C = 2 l2 P_z:
-    theta2 = asin(C / sqrt(A^2 + B^2)) - atan2(B, A), the only root with |theta2| <= pi/2.
+    theta2 = asin(C / sqrt(A^2 + B^2)) - atan2(B, A); the other root, pi - asin(..) - atan2(B, A),
+    always has |theta2| > pi/2, outside every working range.
     Then u = K / (2 (l2 + l1 cos theta2)) -- at theta2 = 0 the law of cosines of eq. B.10 --
     which never divides by ~0 since l2 > l1, and cos(theta3A) = (u - l2) / r gives the two
     knee branches +-theta3A; theta1 turns (l1 + u cos theta2, w) onto (P_x, P_y).
@@ -222,7 +223,7 @@ def _candidates(px: float, py: float, pz: float, s: float, d: RobotDescription) 
     phi0 = math.atan2(d.l4, d.l3)
     x6 = d.l1 + u * c2
     out = []
-    for theta3a in (alpha, -alpha):
+    for theta3a in (alpha, -alpha) if alpha > 0.0 else (0.0,):
         w = r * math.sin(theta3a)
         theta1 = math.atan2(py * x6 - px * w, px * x6 + py * w)
         out.append((theta1, theta2, theta3a - s * phi0))
@@ -255,8 +256,9 @@ def _solve(
 def in_range_solutions(leg: str, p: ArrayLike, description: RobotDescription = DESCRIPTION) -> np.ndarray:
     """All closed-form solutions for target p [m] inside the working ranges, shape (n, 3) [rad].
 
-    n is 0, 1 or 2; two only for front legs near the stretched knee theta3 = phi0, where the
-    foot is reached with the knee on either side of its displacement (docs/model_kinematics.md).
+    n is 0, 1 or 2; two only for front legs with theta3 in [0, 2 phi0] (phi0 = atan2(l4, l3)),
+    where the foot is reached with the knee on either side of its displacement
+    (docs/model_kinematics.md).
     """
     s, limits = _leg_constants(leg, description)
     x, y, z = _vector(p, "p").tolist()

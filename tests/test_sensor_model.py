@@ -172,3 +172,16 @@ def test_bad_input_raises(kwargs: dict) -> None:
     args.update(kwargs)
     with pytest.raises(SensorModelError):
         SensorModel(PARAMS).step(**args)
+
+
+@pytest.mark.parametrize(("stand_y", "cm_x", "thesis", "recomputed"), [(0.0425, -0.0052, -0.0137, 0.0325), (0.0200, -0.0012, 0.0007, 0.0224)])
+def test_l_cm_of_eq_15_3_and_15_5_recomputed(stand_y: float, cm_x: float, thesis: float, recomputed: float) -> None:
+    """Erratum 6: L_CM at the phase shift (LP1 at the stand end) with Table A.1's shoulders.
+
+    The thesis' own P_CM (eq. 15.3: x = -0.0052, eq. 15.5: -0.0012) and stance targets
+    (eq. 15.2, 15.4) put the CM 32 mm and 22 mm in front of the support line, not -13.7 mm and
+    0.7 mm: the CM is far from "almost on the line of support".
+    """
+    geo = pendulum_geometry(feet(y=stand_y, x=0.1462), np.array([cm_x, 0.0, 0.0]), "LP1")
+    assert geo.l_cm == pytest.approx(recomputed, abs=1e-4)
+    assert abs(geo.l_cm - thesis) > 0.02

@@ -108,7 +108,7 @@ class Monitor(Node):
             "rtf": sim_s / wall if wall > 0 else None, "ticks": self.ticks,
             "phase_median_s": float(np.median(phases)) if phases else None,
             "phase_max_rel_dev": (float(max(abs(p / np.median(phases) - 1) for p in phases)) if phases else None),
-            "joint_commands": self.commands, "joint_command_violations": self.command_violations,
+            "f_d_messages": len(self.f_d), "joint_commands": self.commands, "joint_command_violations": self.command_violations,
             "states_seen": "".join(dict.fromkeys(self.states)), "final_base_position": None,
         }
         if self.positions:

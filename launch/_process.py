@@ -61,9 +61,11 @@ class ProcessGroup:
         )
         threading.Thread(target=self._pump, args=(node, node.popen.stdout), daemon=True).start()
 
-    def start(self) -> None:
+    def start(self, names: Sequence[str] | None = None) -> None:
+        """Start the named nodes (all when None)."""
         for node in self.nodes:
-            self._start(node)
+            if names is None or node.name in names:
+                self._start(node)
 
     def poll(self) -> list[NodeProcess]:
         """Nodes that died since the last poll (restarted when ``respawn``)."""

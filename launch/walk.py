@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _monitor import Monitor  # noqa: E402
 from _process import NodeProcess, ProcessGroup  # noqa: E402
 
+from nbt_common import topics  # noqa: E402
 from nbt_common.node_runtime import stop_on_signals  # noqa: E402
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load  # noqa: E402
 from nbt_supervisor.core import SupervisorParams  # noqa: E402
@@ -74,9 +75,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def overrides(args: argparse.Namespace) -> dict:
     """Params-file content carrying the command-line choices (later files override earlier)."""
     mode = "realtime" if args.realtime else "lockstep"
+    subscribers = 2 + (args.record is not None)  # model, monitor, recorder: none misses tick 0
+    driver = {"mode": mode, "startup_subscribers": subscribers}
     out: dict = {
-        "sim_bridge": {"ros__parameters": {"seed": args.seed, "gui": bool(args.gui), "mode": mode}},
-        "mock_driver": {"ros__parameters": {"mode": mode}},
+        "sim_bridge": {"ros__parameters": {**driver, "seed": args.seed, "gui": bool(args.gui)}},
+        "mock_driver": {"ros__parameters": driver},
     }
     if args.v_d is not None:
         out["supervisor"] = {"ros__parameters": {"v_d": args.v_d}}
@@ -114,8 +117,15 @@ def main(argv: list[str] | None = None) -> int:
         monitor = Monitor(context, t_s)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
-        group.start()
+        # Control nodes first; the driver (which owns time) once the monitor sees the graph's
+        # outputs, so that the monitor misses no tick (transient_local covers the rest).
+        driver = group.nodes[-len(CONTROL_NODES) - 1].name
+        group.start([n.name for n in group.nodes if n.name != driver])
         started = time.monotonic()
+        while not stop and time.monotonic() - started < wall_timeout and not all(
+                monitor.count_publishers(t.name) for t in (topics.F_D, topics.JOINT_COMMANDS, topics.P_T)):
+            executor.spin_once(timeout_sec=0.05)
+        group.start([driver])
         timed_out = False
         died: list[str] = []
         try:

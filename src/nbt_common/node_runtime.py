@@ -18,6 +18,7 @@ ROS resource is created. SIGINT and SIGTERM: clean shutdown, exit code 0.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -29,6 +30,7 @@ from typing import Any, Protocol
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -95,6 +97,14 @@ def node_kwargs(factory: NodeFactory, context: Context, options: argparse.Namesp
     )
 
 
+def make_executor(context: Context) -> Any:
+    """The executor every NBT process spins: rclpy's EventsExecutor (C++ event queue) unless
+    ``NBT_EXECUTOR=single`` asks for the SingleThreadedExecutor."""
+    if os.environ.get("NBT_EXECUTOR", "events") == "single":
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
 def stop_on_signals() -> list[int]:
     """Install SIGINT and SIGTERM handlers that append the signal number to the returned list.
 
@@ -109,7 +119,7 @@ def stop_on_signals() -> list[int]:
 
 def spin_nodes(nodes: Sequence[Node], context: Context, stop: list[int]) -> None:
     """Spin nodes on one executor until ``stop`` is non-empty or the context shuts down."""
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context)
     for node in nodes:
         executor.add_node(node)
     try:

@@ -55,6 +55,9 @@ class DriverParams:
                                        unit="s", min=0.01, max=600.0)
     startup_timeout_s: float = param(60.0, "wall time the first tick waits for the graph's first command",
                                      unit="s", min=0.01, max=3600.0)
+    startup_subscribers: int = param(1, "lockstep: the first tick waits until /joint_states has this many "
+                                     "subscribers (the model; a launcher adds its monitor and recorder)", min=0,
+                                     max=100)
     command_timeout_s: float = param(0.1, "watchdog: without a valid command this long (sim time in lockstep, "
                                      "wall time in realtime) hold the stand pose", unit="s", min=0.0, max=60.0)
     stand_foot_m: tuple[float, ...] = param(
@@ -136,11 +139,18 @@ class DriverNode(Node):
         self._pub[topics.ROBOT_DESCRIPTION.name].publish(messages.encode_string(URDF_PATH.read_text()))
         self.create_subscription(topics.JOINT_COMMANDS.type, topics.JOINT_COMMANDS.name, self._on_command,
                                  topics.JOINT_COMMANDS.qos)
+        self._started = False
+        self._deadline = time.monotonic() + params.startup_timeout_s
         if params.mode == "lockstep":
-            self._deadline = time.monotonic() + params.startup_timeout_s
             self.create_timer(POLL_PERIOD_S, self._check_deadline)
         else:
+            self._start()
             self.create_timer(params.control_period_s, self._realtime_tick)
+
+    def _start(self) -> None:
+        """Publish tick 0 (lockstep: once the expected subscribers are there)."""
+        self._started = True
+        self._deadline = time.monotonic() + self.params.startup_timeout_s
         self._publish_tick()
 
     @property
@@ -191,7 +201,7 @@ class DriverNode(Node):
             if command is not None:
                 self._latest, self._last_valid_wall = command, time.monotonic()
             return
-        if stamp != self.t_k_ns:
+        if not self._started or stamp != self.t_k_ns:
             self.stale_commands += 1
             self.reject("stale_stamp", f"command stamped {stamp} ns while waiting for t_k = {self.t_k_ns} ns")
             return
@@ -205,6 +215,14 @@ class DriverNode(Node):
         return self.t_k_ns - last > self._timeout_ns
 
     def _check_deadline(self) -> None:
+        if not self._started:
+            if self.count_subscribers(topics.JOINT_STATES.name) >= self.params.startup_subscribers:
+                self._start()
+            elif time.monotonic() > self._deadline:
+                self.reject("startup", f"fewer than {self.params.startup_subscribers} /joint_states "
+                                       f"subscribers after {self.params.startup_timeout_s} s; starting anyway")
+                self._start()
+            return
         if time.monotonic() < self._deadline:
             return
         self.missed_deadlines += 1

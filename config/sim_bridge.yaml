@@ -6,7 +6,6 @@ sim_bridge:
     lockstep_deadline_s: 2.0    # wall time a tick waits for its joint command
     startup_timeout_s: 60.0     # the first tick waits for the graph to start
     startup_subscribers: 1      # the first tick waits for the model (walk.py: + monitor, recorder)
-    startup_subscribers: 1      # first tick waits for the model (walk.py adds its monitor, recorder)
     command_timeout_s: 0.1      # watchdog (sim time in lockstep): then hold the stand pose
     stand_foot_m: [0.135, -0.02585, 0.0152]   # = path planner F_D = 0 targets (foot_height_m, start_y_m, foot_lateral_m)
     physics_time_step_s: 0.002  # 500 Hz, 5 physics steps per control tick

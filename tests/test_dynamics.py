@@ -335,3 +335,24 @@ def test_leg_torques_match_pybullet_inverse_dynamics(dyn):
         assert worst < 1e-12  # measured 3e-17 N m
     finally:
         client.disconnect()
+
+
+@pytest.mark.physics
+def test_stance_torque_feedforward_unloads_the_position_controllers(dyn):
+    from nbt_sim_bridge.physics import PhysicsWorld
+
+    pose = {}
+    for leg in LEGS:
+        pose.update(_leg_q(leg, kinematics.inverse(leg, [0.135, 0.0, 0.0])))
+    torques, _ = dyn.stance_torques(LEGS, pose)
+    feedforward = {n: float(v) for leg in LEGS for n, v in zip(joint_names(leg), torques[leg])}
+    share = {}
+    with PhysicsWorld() as world:
+        for label, ff in (("without", None), ("with", feedforward)):
+            world.reset(pose)
+            world.set_joint_targets(pose, ff)
+            world.step(480)
+            names, _, _, efforts = world.joint_states()
+            motor = efforts[:12] - np.array([(ff or {}).get(n, 0.0) for n in names[:12]])
+            share[label] = float(np.max(np.abs(motor)))
+    assert share["with"] < 0.8 * share["without"]  # measured 0.099 vs 0.152 N m

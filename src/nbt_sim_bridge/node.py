@@ -20,7 +20,6 @@ from nbt_common import LEGS
 from nbt_common.node_runtime import run
 from nbt_common.params import ConfigError, param
 from nbt_sim_bridge.lockstep_driver import DriverNode, DriverParams, Reading, stand_pose
-from nbt_sim_bridge.physics import PhysicsWorld
 
 __all__ = ["SimBridgeParams", "PhysicsPlant", "SimBridgeNode", "main"]
 
@@ -57,6 +56,9 @@ class PhysicsPlant:
     """The PhysicsWorld as a driver Plant."""
 
     def __init__(self, params: SimBridgeParams) -> None:
+        # imported here: pybullet prints to stderr on import, after the config was validated
+        from nbt_sim_bridge.physics import PhysicsWorld
+
         self.params = params
         self.world = PhysicsWorld(
             time_step=params.physics_time_step_s, gui=params.gui, seed=params.seed,

@@ -29,9 +29,11 @@ _LIMITS = DESCRIPTION.limits_array().reshape(-1, 2)
 class Monitor(Node):
     """Collects the run's evidence; :meth:`summary` turns it into the launcher's JSON."""
 
-    def __init__(self, context: Context, t_s: float) -> None:
+    def __init__(self, context: Context, t_s: float, until_s: float) -> None:
         super().__init__("monitor", context=context)
         self.t_s = t_s
+        self.until_ns = round(until_s * 1e9)
+        """Messages of later ticks are ignored (the graph runs on while the launcher stops)."""
         self.sim_ns = 0
         self.ticks = 0
         self.wall_start: float | None = None
@@ -51,6 +53,8 @@ class Monitor(Node):
             self.create_subscription(topic.type, topic.name, callback, topic.qos)
 
     def _on_joints(self, msg) -> None:
+        if messages.stamp_to_ns(msg.header.stamp) > self.until_ns:
+            return
         now = time.monotonic()
         if self.wall_start is None:
             self.wall_start = now
@@ -59,6 +63,8 @@ class Monitor(Node):
         self.ticks += 1
 
     def _on_odom(self, msg) -> None:
+        if messages.stamp_to_ns(msg.header.stamp) > self.until_ns:
+            return
         p = msg.pose.pose.position
         o = msg.pose.pose.orientation
         pos = np.array([p.x, p.y, p.z])
@@ -72,12 +78,15 @@ class Monitor(Node):
         self._fallen = fallen
 
     def _on_f_d(self, msg) -> None:
-        self.f_d.append(int(msg.data))
+        if len(self.f_d) * round(self.t_s * 1e9) <= self.until_ns:  # the n-th F_D is tick n
+            self.f_d.append(int(msg.data))
 
     def _on_state(self, msg) -> None:
         self.states.append(msg.data)
 
     def _on_command(self, msg) -> None:
+        if messages.stamp_to_ns(msg.header.stamp) > self.until_ns:
+            return
         self.commands += 1
         try:
             q = messages.decode_joints(msg, LEG_JOINT_NAMES, optional=BODY_JOINT_NAMES).position
@@ -86,6 +95,11 @@ class Monitor(Node):
             return
         if np.any(q < _LIMITS[:, 0]) or np.any(q > _LIMITS[:, 1]):
             self.command_violations += 1
+
+    def complete(self) -> bool:
+        """Every tick's odometry (if the driver has ground truth), F_D and command received."""
+        odom_ok = not self.positions or len(self.positions) >= self.ticks
+        return odom_ok and len(self.f_d) >= self.ticks and self.commands >= self.ticks
 
     def phase_durations_s(self) -> list[float]:
         """Durations [s] of the completed walk phases (F_D 2 or 3), the n-th F_D being tick n."""

@@ -44,6 +44,8 @@ CONTROL_NODES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("steering", ("nbt_steering.node",)),
     ("trajectory_planner", ("nbt_planning.node", "trajectory_planner")),
 )
+DRAIN_S = 1.0
+"""Wall time [s] the monitor waits for the messages of the last tick."""
 DRIVER_NAMES = {SIM_BRIDGE: "sim_bridge", "nbt_sim_bridge.mock_driver": "mock_driver"}
 
 
@@ -114,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         group = ProcessGroup(node_processes(args, override_file), respawn=args.respawn)
         context = Context()
         rclpy.init(context=context)
-        monitor = Monitor(context, t_s)
+        monitor = Monitor(context, t_s, args.duration)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
         # Control nodes first; the driver (which owns time) once the monitor sees the graph's
@@ -138,6 +140,10 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"[launch] wall timeout after {wall_timeout:.0f} s", file=sys.stderr)
                     timed_out = True
                     break
+            # the last tick's other messages (odom, F_D, command) may trail its joint states
+            drain_end = time.monotonic() + DRAIN_S
+            while not stop and time.monotonic() < drain_end and not monitor.complete():
+                executor.spin_once(timeout_sec=0.01)
         finally:
             codes = group.stop()
             summary = monitor.summary()

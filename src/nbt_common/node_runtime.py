@@ -141,6 +141,7 @@ def run(factory: NodeFactory, argv: Sequence[str] | None = None) -> int:
     node = None
     try:
         node = factory(params, context=context, options=options)
+        node.get_logger().info(f"up; parameters from {', '.join(map(str, options.params_file))}")
         spin_nodes([node], context, stop)
     finally:
         if node is not None:

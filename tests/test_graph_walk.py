@@ -1,0 +1,87 @@
+"""The real multi-process graph (launch/walk.py) on an isolated ROS domain, lockstep sim time."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nbt_common.params import CONFIG_DIR, load
+from nbt_supervisor.core import Supervisor, SupervisorParams
+
+ROOT = Path(__file__).resolve().parents[1]
+WALK = ROOT / "launch" / "walk.py"
+DURATION_S = 10.0
+T_DP_S = 0.6  # configured period: eq. 15.7 with V_D = 0.0917 m / 0.6 s (config/supervisor.yaml)
+
+pytestmark = [pytest.mark.graph, pytest.mark.xdist_group("graph")]
+
+
+def graph_env() -> dict[str, str]:
+    """An isolated domain per xdist worker and process; discovery on this machine only."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+    domain = 100 + (os.getpid() * 31 + sum(map(ord, worker))) % 100
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def walk(*args: str, timeout: float = 300.0) -> tuple[int, dict, str]:
+    """Run launch/walk.py; returns (exit code, JSON summary from its last stdout line, stderr)."""
+    proc = subprocess.run([sys.executable, str(WALK), *args], capture_output=True, text=True,
+                          env=graph_env(), timeout=timeout)
+    lines = proc.stdout.strip().splitlines()
+    assert lines, proc.stderr[-3000:]
+    return proc.returncode, json.loads(lines[-1]), proc.stderr
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory) -> tuple[dict, Path]:
+    out = tmp_path_factory.mktemp("walk") / "trajectory.npy"
+    code, summary, err = walk("--duration", str(DURATION_S), "--seed", "3", "--trajectory-out", str(out))
+    assert code == 0, err[-3000:]
+    return summary, out
+
+
+def test_graph_walks_in_lockstep(sim_run) -> None:
+    s, _ = sim_run
+    ticks = round(DURATION_S / 0.01) + 1
+    assert s["sim_s"] == DURATION_S and s["ticks"] == ticks  # every tick seen, t_0 .. t_N
+    assert s["nodes_died"] == [] and s["nodes_failed_at_stop"] == [] and not s["timed_out"]
+    assert s["falls"] == 0
+    assert s["joint_commands"] >= ticks - 2 and s["joint_command_violations"] == 0
+    # F_D alternates 2/3 with the configured period +-10 %
+    assert s["steps"] >= int(DURATION_S / T_DP_S) - 2
+    assert abs(s["phase_median_s"] / T_DP_S - 1) <= 0.1 and s["phase_max_rel_dev"] <= 0.1
+    theta_d = Supervisor(load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml")).theta_d
+    assert s["max_abs_roll"] < theta_d[0] and s["max_abs_pitch"] < theta_d[1]
+    assert s["distance_m"] > 0.05 * DURATION_S  # it walks
+
+
+def test_graph_is_deterministic(sim_run, tmp_path: Path) -> None:
+    """Lockstep: the same seed gives the same base trajectory, whatever the machine load."""
+    _, first = sim_run
+    again = tmp_path / "again.npy"
+    code, _, err = walk("--duration", str(DURATION_S), "--seed", "3", "--trajectory-out", str(again))
+    assert code == 0, err[-3000:]
+    a, b = np.load(first), np.load(again)
+    assert a.shape == b.shape == (round(DURATION_S / 0.01) + 1, 3)
+    assert np.max(np.abs(a - b)) <= 1e-9
+
+
+@pytest.mark.xfail(strict=True, reason="walking tuning (speed, heading correction) is the lead's pending work")
+def test_graph_walk_speed_and_straightness(sim_run) -> None:
+    s, _ = sim_run
+    assert s["mean_speed_mps"] >= 0.1467  # ch. 8
+    assert s["lateral_drift_m"] <= 0.1 * s["distance_m"]
+
+
+def test_graph_runs_against_the_mock_driver() -> None:
+    code, s, err = walk("--duration", "3", "--driver", "nbt_sim_bridge.mock_driver")
+    assert code == 0, err[-3000:]
+    assert s["ticks"] == 301 and s["joint_command_violations"] == 0 and s["distance_m"] is None
+    assert s["steps"] >= 3 and s["phase_median_s"] == pytest.approx(T_DP_S)
+    assert "[mock_driver]" in err and "[supervisor]" in err  # log lines prefixed with the node

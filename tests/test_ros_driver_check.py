@@ -1,0 +1,45 @@
+"""The driver contract: launch/check_driver.py against the mock driver (a real process)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+pytestmark = [pytest.mark.graph, pytest.mark.xdist_group("graph")]
+
+
+def test_mock_driver_passes_the_check(tmp_path: Path) -> None:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_DOMAIN_ID=str(100 + (os.getpid() * 17 + 5) % 100))
+    fast = tmp_path / "fast.yaml"  # a short lockstep deadline so the watchdog check is quick
+    fast.write_text("mock_driver:\n  ros__parameters:\n    lockstep_deadline_s: 0.05\n")
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "nbt_sim_bridge.mock_driver", "--params-file", str(ROOT / "config/mock_driver.yaml"),
+         "--params-file", str(fast)], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        check = subprocess.run([sys.executable, str(ROOT / "launch/check_driver.py"), "--tolerance", "1e-9"],
+                               env=env, capture_output=True, text=True, timeout=120)
+    finally:
+        driver.send_signal(2)
+        log, _ = driver.communicate(timeout=30)
+    assert check.returncode == 0, check.stdout + check.stderr
+    summary = json.loads(check.stdout.strip().splitlines()[-1])
+    assert summary["failed"] == [] and summary["passed"] >= 18
+    assert driver.returncode == 0  # clean shutdown on SIGINT
+    # the NaN commands were rejected (logged, rate-limited) and the watchdog took over
+    assert "rejected [non_finite]" in log and "watchdog" in log
+
+
+def test_check_fails_without_a_driver() -> None:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_DOMAIN_ID=str(100 + (os.getpid() * 17 + 11) % 100))
+    check = subprocess.run([sys.executable, str(ROOT / "launch/check_driver.py"), "--timeout", "1"],
+                           env=env, capture_output=True, text=True, timeout=60)
+    assert check.returncode == 1 and json.loads(check.stdout.strip().splitlines()[-1])["failed"] == ["first tick"]

@@ -123,7 +123,7 @@ def _t(name: str, typ: type, producer: str, consumers: tuple[str, ...], signal: 
 
 A_D = _t("/nbt/a_d", UInt8, "supervisor", ("path_planner",), "A_D: 1 start walk, 0 else")
 V_D = _t("/nbt/v_d", Float64, "supervisor", ("path_planner",), "V_D, desired walk velocity [m/s]")
-F_D = _t("/nbt/f_d", UInt8, "supervisor", ("path_planner", "trajectory_planner"),
+F_D = _t("/nbt/f_d", UInt8, "supervisor", ("path_planner", "steering", "trajectory_planner"),
          "F_D: 0 stand (NBT), 1 start walk, 2 LP2 swings, 3 LP1 swings")
 THETA_D = _t("/nbt/theta_d", Vector3, "supervisor", ("steering",),
              "theta_D, body-angle threshold about x, y, z of {1} [rad]")

@@ -85,3 +85,11 @@ def test_graph_runs_against_the_mock_driver() -> None:
     assert s["ticks"] == 301 and s["joint_command_violations"] == 0 and s["distance_m"] is None
     assert s["steps"] >= 3 and s["phase_median_s"] == pytest.approx(T_DP_S)
     assert "[mock_driver]" in err and "[supervisor]" in err  # log lines prefixed with the node
+
+
+def test_a_dead_node_stops_the_run_with_exit_1() -> None:
+    # "python -m nbt_common" is not runnable: the driver dies at once
+    code, s, err = walk("--duration", "5", "--driver", "nbt_common", timeout=120)
+    assert code == 1 and s["nodes_died"] == ["nbt_common"] and s["ticks"] == 0
+    assert "[launch] node nbt_common died with exit code 1" in err
+    assert s["nodes_failed_at_stop"] == []  # every other node stopped cleanly on SIGINT

@@ -62,6 +62,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--record", type=Path, default=None, metavar="PATH", help="record every topic to a rosbag2 bag")
     p.add_argument("--driver", default=SIM_BRIDGE, metavar="MODULE",
                    help=f"driver module run as python -m MODULE (default {SIM_BRIDGE})")
+    p.add_argument("--composed", action="store_true",
+                   help="every node in one process on one executor (launch/_composed.py)")
     p.add_argument("--keep-going", action="store_true", help="a dead node is reported, the rest keeps running")
     p.add_argument("--respawn", action="store_true", help="restart a node that dies")
     p.add_argument("--wall-timeout", type=float, default=None,
@@ -94,6 +96,10 @@ def node_processes(args: argparse.Namespace, override_file: Path) -> list[NodePr
     out = []
     if args.record is not None:
         out.append(NodeProcess("recorder", [sys.executable, "-m", "nbt_tools.recorder", "--output", str(args.record)]))
+    if args.composed:
+        composed = Path(__file__).resolve().parent / "_composed.py"
+        return [*out, NodeProcess("composed", [sys.executable, str(composed), "--driver", args.driver,
+                                               "--params-file", str(override_file)])]
     for name, module in nodes:
         params = [CONFIG_DIR / f"{name}.yaml", override_file]
         argv = [sys.executable, "-m", *module]
@@ -121,13 +127,14 @@ def main(argv: list[str] | None = None) -> int:
         executor.add_node(monitor)
         # Control nodes first; the driver (which owns time) once the monitor sees the graph's
         # outputs, so that the monitor misses no tick (transient_local covers the rest).
-        driver = group.nodes[-len(CONTROL_NODES) - 1].name
+        driver = None if args.composed else group.nodes[-len(CONTROL_NODES) - 1].name
         group.start([n.name for n in group.nodes if n.name != driver])
         started = time.monotonic()
-        while not stop and time.monotonic() - started < wall_timeout and not all(
+        while driver and not stop and time.monotonic() - started < wall_timeout and not all(
                 monitor.count_publishers(t.name) for t in (topics.F_D, topics.JOINT_COMMANDS, topics.P_T)):
             executor.spin_once(timeout_sec=0.05)
-        group.start([driver])
+        if driver:
+            group.start([driver])
         timed_out = False
         died: list[str] = []
         try:

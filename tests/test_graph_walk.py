@@ -72,6 +72,16 @@ def test_graph_is_deterministic(sim_run, tmp_path: Path) -> None:
     assert np.max(np.abs(a - b)) <= 1e-9
 
 
+def test_composed_graph_equals_the_multiprocess_graph(sim_run, tmp_path: Path) -> None:
+    """All nodes in one process on one executor: the same ticks, the same trajectory."""
+    _, first = sim_run
+    composed = tmp_path / "composed.npy"
+    code, s, err = walk("--duration", str(DURATION_S), "--seed", "3", "--composed", "--trajectory-out", str(composed))
+    assert code == 0, err[-3000:]
+    assert s["nodes_died"] == [] and s["ticks"] == round(DURATION_S / 0.01) + 1
+    assert np.array_equal(np.load(first), np.load(composed))
+
+
 @pytest.mark.xfail(strict=True, reason="walking tuning (speed, heading correction) is the lead's pending work")
 def test_graph_walk_speed_and_straightness(sim_run) -> None:
     s, _ = sim_run

@@ -3,3 +3,4 @@
 model:
   ros__parameters:
     t_s: 0.01                 # 100 Hz control; same in every control node
+    torque_feedforward: false # true: tau_J of eq. 11.5 as effort (the sim bridge applies it)

@@ -62,6 +62,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--record", type=Path, default=None, metavar="PATH", help="record every topic to a rosbag2 bag")
     p.add_argument("--driver", default=SIM_BRIDGE, metavar="MODULE",
                    help=f"driver module run as python -m MODULE (default {SIM_BRIDGE})")
+    p.add_argument("--params-file", action="append", type=Path, default=[], metavar="PATH",
+                   help="extra ROS 2 params file for every node (after config/<node>.yaml; repeatable)")
     p.add_argument("--composed", action="store_true",
                    help="every node in one process on one executor (launch/_composed.py)")
     p.add_argument("--keep-going", action="store_true", help="a dead node is reported, the rest keeps running")
@@ -98,13 +100,15 @@ def node_processes(args: argparse.Namespace, override_file: Path) -> list[NodePr
         out.append(NodeProcess("recorder", [sys.executable, "-m", "nbt_tools.recorder", "--output", str(args.record)]))
     if args.composed:
         composed = Path(__file__).resolve().parent / "_composed.py"
-        return [*out, NodeProcess("composed", [sys.executable, str(composed), "--driver", args.driver,
-                                               "--params-file", str(override_file)])]
+        argv = [sys.executable, str(composed), "--driver", args.driver]
+        for path in (*args.params_file, override_file):
+            argv += ["--params-file", str(path)]
+        return [*out, NodeProcess("composed", argv)]
     for name, module in nodes:
-        params = [CONFIG_DIR / f"{name}.yaml", override_file]
+        params = [CONFIG_DIR / f"{name}.yaml", *args.params_file, override_file]
         argv = [sys.executable, "-m", *module]
         for path in params:
-            if path.exists():
+            if path in args.params_file or path.exists():  # a missing extra file is the node's error
                 argv += ["--params-file", str(path)]
         out.append(NodeProcess(name, argv))
     return out

@@ -14,8 +14,11 @@ import pytest
 import rclpy
 from rclpy.context import Context
 
+from nbt_common import LEGS
+from nbt_common.messages import FootSignal
 from nbt_common.node_runtime import RateLimitedLog
-from nbt_model.geometry import DESCRIPTION
+from nbt_model.dynamics import RobotDynamics
+from nbt_model.geometry import DESCRIPTION, LEG_JOINT_NAMES
 from nbt_model.kinematics import forward_all
 from nbt_model.node import ModelNode, ModelParams, within_limits
 
@@ -84,3 +87,20 @@ def test_node_process_exits_0_on_signal(signum: int) -> None:
     proc.send_signal(signum)
     proc.communicate(timeout=30)
     assert proc.returncode == 0
+
+
+def test_model_torque_feedforward_is_the_stance_torque_of_the_support_legs() -> None:
+    context = Context()
+    rclpy.init(context=context, domain_id=100 + (os.getpid() + 7) % 100)
+    try:
+        node = ModelNode(ModelParams(torque_feedforward=True), context=context,
+                         options=argparse.Namespace(use_sim_time=False))
+        q = np.tile([0.2, 0.0, 0.6], (4, 1))
+        still = FootSignal(forward_all(q), 0, 0.0, np.zeros((4, 3)), np.zeros((4, 3)))
+        tau = node.feedforward(q, still, 2)  # F_D 2: LP1 (rf, lr) supports
+        expected, split = RobotDynamics().stance_torques(("rf", "lr"), dict(zip(LEG_JOINT_NAMES, q.ravel())))
+        np.testing.assert_allclose(tau, np.concatenate([expected[leg] for leg in LEGS]), atol=1e-12)
+        assert set(split.loads) == {"rf", "lr"} and np.all(np.abs(tau) <= DESCRIPTION.effort_limit)
+        node.destroy_node()
+    finally:
+        context.try_shutdown()

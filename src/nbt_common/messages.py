@@ -58,6 +58,7 @@ __all__ = [
     "decode_imu",
     "body_angle_from_quaternion",
     "quaternion_from_body_angle",
+    "rotation_from_quaternion",
     "encode_foot_load",
     "decode_foot_load",
     "encode_odom",
@@ -342,6 +343,20 @@ def quaternion_from_body_angle(theta: np.ndarray) -> np.ndarray:
         cr * sp * cy + sr * cp * sy,
         cr * cp * sy - sr * sp * cy,
         cr * cp * cy + sr * sp * sy,
+    ])
+
+
+def rotation_from_quaternion(q_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a quaternion (x, y, z, w), normalised first; non-zero, finite."""
+    q = _array("orientation", q_xyzw, (4,))
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-9:
+        raise BadValue("orientation", "zero quaternion")
+    x, y, z, w = q / norm
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ])
 
 

@@ -10,7 +10,12 @@ Per tick k (lockstep, docs/interfaces.md), two stages:
    Every command is finite and inside the joint limits of config/nbt_description.yaml (the
    URDF's): IK solutions within the kinematics' round-off tolerance of a limit are set onto it.
 
-tau_J (effort) is left empty: no torque feed-forward yet (the driver runs position control).
+tau_J (effort): with ``torque_feedforward`` true, eq. 11.5 (RNEA, nbt_model.dynamics) for the
+commanded angles, the joint rates of P_T's velocity and acceleration (through the leg Jacobian,
+ch. 12) and the body orientation from the IMU, with the weight split by eq. 11.3/11.4 over the
+supporting legs of F_D (F_D 1, 2: LP1 supports; 3: LP2; 0: all four; F_D does not tell a leg
+shift from its swing phase, so a leg shift uses the swing phase's support). A torque beyond the
+actuator limit drops the feed-forward for that tick (logged). Off by default (position control).
 """
 
 from __future__ import annotations
@@ -24,13 +29,21 @@ import numpy as np
 from rclpy.context import Context
 from rclpy.node import Node
 
-from nbt_common import LEGS, messages, topics
+from nbt_common import LEG_PAIRS, LEGS, messages, topics
 from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
 from nbt_common.params import param
 from nbt_common.ros_params import declare_parameter_set
 from nbt_model.geometry import DESCRIPTION, LEG_JOINT_NAMES
-from nbt_model.kinematics import LIMIT_TOLERANCE_RAD, UnreachableTarget, inverse, measured_foot_positions
+from nbt_model.kinematics import (
+    LIMIT_TOLERANCE_RAD,
+    SingularConfiguration,
+    UnreachableTarget,
+    inverse,
+    joint_rates,
+    measured_foot_positions,
+)
+from nbt_planning.signals import F_D_VALUES
 from nbt_model.urdf_gen import BODY_JOINT_NAMES
 
 __all__ = ["ModelParams", "ModelNode", "within_limits", "main"]
@@ -42,6 +55,12 @@ class ModelParams:
 
     t_s: float = param(0.01, "control period; shared with the other control nodes", unit="s", min=1e-4, max=1.0,
                        ref="ch. 18")
+    torque_feedforward: bool = param(False, "publish tau_J (eq. 11.5 with the weight split over the supporting "
+                                     "legs of F_D) as the joint commands' effort", ref="eq. 11.3-11.5")
+
+
+SUPPORT: dict[int, tuple[str, ...]] = {0: LEGS, 1: LEG_PAIRS["LP1"], 2: LEG_PAIRS["LP1"], 3: LEG_PAIRS["LP2"]}
+"""Supporting legs per F_D: start walk lifts LP2, F_D 2 swings LP2, F_D 3 swings LP1."""
 
 
 def within_limits(q: np.ndarray, limits: np.ndarray = DESCRIPTION.limits_array()) -> np.ndarray | None:
@@ -68,14 +87,21 @@ class ModelNode(Node):
         self._pub_cmd = publisher(self, topics.JOINT_COMMANDS)
         self._command: np.ndarray | None = None
         """Last valid joint command (4, 3) [rad]."""
+        self._orientation = np.eye(3)
+        """Body orientation of the current tick (from the IMU)."""
+        self.dynamics = None
+        command_inputs = {"p_t": (topics.P_T, lambda m: messages.decode_feet(m, "P_T"))}
+        if params.torque_feedforward:
+            from nbt_model.dynamics import RobotDynamics  # Pinocchio, only when needed
+
+            self.dynamics = RobotDynamics()
+            command_inputs["f_d"] = (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D"))
         self.sensors = TickedInputs(self, {
             "joints": (topics.JOINT_STATES, lambda m: messages.decode_joints(
                 m, LEG_JOINT_NAMES, "/joint_states", optional=BODY_JOINT_NAMES).position.reshape(4, 3)),
             "imu": (topics.IMU, messages.decode_imu),
         }, self._sensor_tick, self.reject)
-        self.commands = TickedInputs(self, {
-            "p_t": (topics.P_T, lambda m: messages.decode_feet(m, "P_T").positions),
-        }, self._command_tick, self.reject)
+        self.commands = TickedInputs(self, command_inputs, self._command_tick, self.reject)
 
     def _sensor_tick(self, tick: Tick) -> None:
         q_m = tick.values["joints"]
@@ -84,17 +110,40 @@ class ModelNode(Node):
         if self._command is None:
             self._command = within_limits(q_m)
         self._pub_p_m.publish(messages.encode_feet(measured_foot_positions(q_m), stamp))
-        theta = messages.body_angle_from_quaternion(*tick.values["imu"].orientation)
+        orientation = tick.values["imu"].orientation
+        self._orientation = messages.rotation_from_quaternion(orientation)
+        theta = messages.body_angle_from_quaternion(*orientation)
         self._pub_theta.publish(messages.encode_body_angle(theta, stamp))
 
     def _command_tick(self, tick: Tick) -> None:
         stamp = tick.stamp_ns
         assert stamp is not None
-        q = self.solve(tick.values["p_t"])
+        p_t = tick.values["p_t"]
+        q = self.solve(p_t.positions)
         if q is None:
             self.reject("no_command", "no valid joint command yet (measured angles outside the limits)")
             return
-        self._pub_cmd.publish(messages.encode_joints(LEG_JOINT_NAMES, stamp, q.ravel()))
+        effort = None if self.dynamics is None else self.feedforward(q, p_t, tick.values["f_d"])
+        self._pub_cmd.publish(messages.encode_joints(LEG_JOINT_NAMES, stamp, q.ravel(), effort=effort))
+
+    def feedforward(self, q: np.ndarray, p_t: messages.FootSignal, f_d: int) -> np.ndarray | None:
+        """tau_J (12,) [N m] in LEG_JOINT_NAMES order, or None when beyond the actuator limit."""
+        assert self.dynamics is not None
+        qd, qdd = np.zeros_like(q), np.zeros_like(q)
+        if p_t.velocities is not None and p_t.accelerations is not None:
+            for i, leg in enumerate(LEGS):
+                try:
+                    qd[i], qdd[i] = joint_rates(leg, q[i], p_t.velocities[i], p_t.accelerations[i])
+                except SingularConfiguration:
+                    pass  # stretched knee: rates undetermined, feed-forward without them
+        torques, _ = self.dynamics.stance_torques(
+            SUPPORT[f_d], dict(zip(LEG_JOINT_NAMES, q.ravel())), dict(zip(LEG_JOINT_NAMES, qd.ravel())),
+            dict(zip(LEG_JOINT_NAMES, qdd.ravel())), base_orientation=self._orientation)
+        tau = np.concatenate([torques[leg] for leg in LEGS])
+        if not np.all(np.isfinite(tau)) or np.any(np.abs(tau) > DESCRIPTION.effort_limit):
+            self.reject("feedforward_limit", f"tau_J {np.round(tau, 3).tolist()} N m beyond the actuator limit")
+            return None
+        return tau
 
     def solve(self, p_t: np.ndarray) -> np.ndarray | None:
         """IK of P_T (4, 3) per leg; unreachable legs keep their last valid angles."""

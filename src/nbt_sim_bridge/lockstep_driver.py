@@ -33,11 +33,11 @@ from nbt_common import LEGS, messages, topics
 from nbt_common.node_runtime import RateLimitedLog, publisher
 from nbt_common.params import param
 from nbt_common.ros_params import declare_parameter_set
-from nbt_model.geometry import LEFT_LEGS, LEG_JOINT_NAMES, joint_names
+from nbt_model.geometry import DESCRIPTION, LEFT_LEGS, LEG_JOINT_NAMES, joint_names
 from nbt_model.kinematics import inverse
 from nbt_model.urdf_gen import BODY_JOINT_NAMES, URDF_PATH
 
-__all__ = ["DriverParams", "Reading", "Plant", "DriverNode", "stand_pose"]
+__all__ = ["DriverParams", "Reading", "Command", "Plant", "DriverNode", "stand_pose"]
 
 POLL_PERIOD_S = 0.005
 """Wall period of the lockstep deadline check [s]; the deadline resolution."""
@@ -94,11 +94,20 @@ class Reading:
     base_angular_velocity_world: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class Command:
+    """A validated joint command: angles [rad] and optional feed-forward torques [N m] by name."""
+
+    positions: Mapping[str, float]
+    feedforward: Mapping[str, float] | None
+
+
 class Plant(Protocol):
     """What a driver drives: set joint targets, advance time, read the sensors."""
 
-    def hold(self, positions: Mapping[str, float]) -> None:
-        """Track these joint angles [rad]; raises ValueError (nothing applied) when invalid."""
+    def hold(self, positions: Mapping[str, float], feedforward: Mapping[str, float] | None = None) -> None:
+        """Track these joint angles [rad] with an optional torque feed-forward [N m] (replacing
+        the previous one); raises ValueError (nothing applied) when invalid."""
 
     def advance(self, seconds: float) -> None:
         """Let ``seconds`` of (simulated) time pass."""
@@ -130,7 +139,7 @@ class DriverNode(Node):
         self.stale_commands = 0
         self._last_valid_ns: int | None = None  # sim time of the last valid command
         self._last_valid_wall = -float("inf")
-        self._latest: dict[str, float] | None = None
+        self._latest: Command | None = None
         self._standing = False
 
         self._pub = {t.name: publisher(self, t) for t in (
@@ -169,25 +178,32 @@ class DriverNode(Node):
         for leg in LEGS:
             pub[topics.FOOT_LOAD[leg].name].publish(messages.encode_foot_load(leg, r.foot_force_world[leg], stamp))
         if r.base_position_world is not None:
-            rot = _rotation(r.orientation_xyzw)
+            rot = messages.rotation_from_quaternion(r.orientation_xyzw)
             pub[topics.ODOM.name].publish(messages.encode_odom(
                 stamp, r.base_position_world, r.orientation_xyzw,
                 rot.T @ r.base_velocity_world, rot.T @ r.base_angular_velocity_world))
 
-    def _decode(self, msg) -> dict[str, float] | None:
+    def _decode(self, msg) -> Command | None:
         try:
             sample = messages.decode_joints(msg, LEG_JOINT_NAMES, "/nbt/joint_commands", optional=BODY_JOINT_NAMES)
         except messages.MessageError as exc:
             self.reject(exc.kind, str(exc))
             return None
-        return dict(zip(LEG_JOINT_NAMES, sample.position.tolist()))
+        feedforward = None
+        if sample.effort is not None:
+            if np.any(np.abs(sample.effort) > DESCRIPTION.effort_limit):
+                self.reject("effort_limit", f"feed-forward {sample.effort.tolist()} N m beyond "
+                                            f"+-{DESCRIPTION.effort_limit} N m")
+                return None
+            feedforward = dict(zip(LEG_JOINT_NAMES, sample.effort.tolist()))
+        return Command(dict(zip(LEG_JOINT_NAMES, sample.position.tolist())), feedforward)
 
-    def _apply(self, command: dict[str, float] | None) -> bool:
+    def _apply(self, command: Command | None) -> bool:
         """Hand a command to the plant; False when there is none or the plant refuses it."""
         if command is None:
             return False
         try:
-            self.plant.hold(command)
+            self.plant.hold(command.positions, command.feedforward)
         except ValueError as exc:
             self.reject(type(exc).__name__, str(exc))
             return False
@@ -251,12 +267,3 @@ class DriverNode(Node):
             f"{self.missed_deadlines}, stale commands {self.stale_commands}, rejections {self.reject.counts}")
         self.plant.close()
 
-
-def _rotation(q_xyzw: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q_xyzw / np.linalg.norm(q_xyzw)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])

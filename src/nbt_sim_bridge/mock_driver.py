@@ -52,7 +52,8 @@ class MirrorPlant:
         self._q = np.array([self._target[n] for n in JOINT_NAMES])
         self._qd = np.zeros(len(JOINT_NAMES))
 
-    def hold(self, positions: Mapping[str, float]) -> None:
+    def hold(self, positions: Mapping[str, float], feedforward: Mapping[str, float] | None = None) -> None:
+        """Mirror ``positions``; a feed-forward has nothing to act on and is ignored."""
         for name, value in positions.items():
             if name not in self._target:
                 raise ValueError(f"unknown joint {name!r}")

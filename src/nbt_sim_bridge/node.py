@@ -67,8 +67,8 @@ class PhysicsPlant:
         )
         self.world.reset(stand_pose(params))
 
-    def hold(self, positions: Mapping[str, float]) -> None:
-        self.world.set_joint_targets(positions)
+    def hold(self, positions: Mapping[str, float], feedforward: Mapping[str, float] | None = None) -> None:
+        self.world.set_joint_targets(positions, feedforward)
 
     def advance(self, seconds: float) -> None:
         self.world.step(self.params.steps_per_tick)

@@ -22,7 +22,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -35,7 +35,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from nbt_common.lockstep import Tick, TickSync
-from nbt_common.messages import MessageError
+from nbt_common.feet_cdr import stamp_of
+from nbt_common.messages import MessageError, stamp_to_ns
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load
 from nbt_common.topics import Topic
 
@@ -196,7 +197,9 @@ class TickedInputs:
     needs or raises :class:`MessageError`. A rejected message still fills its tick's slot (the
     lockstep pairing must not slip): the tick gets the input's last valid value, or is skipped
     (``on_skip(stamp_ns)``) when there is none yet. Rejections are logged through ``reject``.
-    Stamped topics (``topic.stamped``) pair by ``header.stamp`` as well as by order.
+    Stamped topics (``topic.stamped``) pair by ``header.stamp`` as well as by order. Inputs
+    named in ``raw`` are subscribed with ``raw=True``: ``decode`` gets the CDR bytes (the fast
+    foot-signal codec, nbt_common.feet_cdr).
     """
 
     def __init__(
@@ -208,17 +211,19 @@ class TickedInputs:
         *,
         seeds: dict[str, Any] | None = None,
         on_skip: Callable[[int | None], None] | None = None,
+        raw: Collection[str] = (),
     ) -> None:
         stamped = [name for name, (topic, _) in inputs.items() if topic.stamped]
         self.sync = TickSync(inputs, stamped=stamped, seeds=seeds)
         self._on_tick, self._on_skip, self._reject = on_tick, on_skip, reject
         self._last_valid: dict[str, Any] = dict(seeds or {})
         self.subscriptions = [
-            node.create_subscription(topic.type, topic.name, self._callback(name, topic, decode), topic.qos)
+            node.create_subscription(topic.type, topic.name, self._callback(name, topic, decode, name in raw),
+                                     topic.qos, raw=name in raw)
             for name, (topic, decode) in inputs.items()
         ]
 
-    def _callback(self, name: str, topic: Topic, decode: Callable[[Any], Any]) -> Callable[[Any], None]:
+    def _callback(self, name: str, topic: Topic, decode: Callable[[Any], Any], raw: bool) -> Callable[[Any], None]:
         def receive(msg: Any) -> None:
             try:
                 value = decode(msg)
@@ -227,7 +232,9 @@ class TickedInputs:
                 value = _INVALID
             stamp = None
             if topic.stamped:
-                stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+                stamp = stamp_of(msg) if raw else stamp_to_ns(msg.header.stamp)
+                if stamp is None:  # too short to hold a stamp: cannot be paired at all
+                    return
             self.sync.push(name, value, stamp)
             self._drain()
         return receive

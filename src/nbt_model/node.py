@@ -30,6 +30,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 
 from nbt_common import LEG_PAIRS, LEGS, messages, topics
+from nbt_common.feet_cdr import decode_feet_cdr, encode_feet_cdr
 from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
 from nbt_common.params import param
@@ -90,7 +91,7 @@ class ModelNode(Node):
         self._orientation = np.eye(3)
         """Body orientation of the current tick (from the IMU)."""
         self.dynamics = None
-        command_inputs = {"p_t": (topics.P_T, lambda m: messages.decode_feet(m, "P_T"))}
+        command_inputs = {"p_t": (topics.P_T, lambda m: decode_feet_cdr(m, "P_T"))}
         if params.torque_feedforward:
             from nbt_model.dynamics import RobotDynamics  # Pinocchio, only when needed
 
@@ -101,7 +102,7 @@ class ModelNode(Node):
                 m, LEG_JOINT_NAMES, "/joint_states", optional=BODY_JOINT_NAMES).position.reshape(4, 3)),
             "imu": (topics.IMU, messages.decode_imu),
         }, self._sensor_tick, self.reject)
-        self.commands = TickedInputs(self, command_inputs, self._command_tick, self.reject)
+        self.commands = TickedInputs(self, command_inputs, self._command_tick, self.reject, raw=("p_t",))
 
     def _sensor_tick(self, tick: Tick) -> None:
         q_m = tick.values["joints"]
@@ -109,7 +110,7 @@ class ModelNode(Node):
         assert stamp is not None
         if self._command is None:
             self._command = within_limits(q_m)
-        self._pub_p_m.publish(messages.encode_feet(measured_foot_positions(q_m), stamp))
+        self._pub_p_m.publish(encode_feet_cdr(measured_foot_positions(q_m), stamp))
         orientation = tick.values["imu"].orientation
         self._orientation = messages.rotation_from_quaternion(orientation)
         theta = messages.body_angle_from_quaternion(*orientation)

@@ -21,6 +21,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 
 from nbt_common import messages, topics
+from nbt_common.feet_cdr import decode_feet_cdr, encode_feet_cdr
 from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
@@ -58,7 +59,7 @@ class PathPlannerNode(Node):
         assert tick.stamp_ns is not None
         try:
             plan = self.core.step(tick.stamp_ns / 1e9, a_d=v["a_d"], v_d=v["v_d"], f_d=v["f_d"])
-            msg = messages.encode_feet(plan.p_p, round(plan.period_start * 1e9), plan.t_dp)
+            msg = encode_feet_cdr(plan.p_p, round(plan.period_start * 1e9), plan.t_dp)
         except ValueError as exc:  # the core refused the inputs: repeat the last output
             self.reject(type(exc).__name__, str(exc))
             msg = self._last
@@ -84,9 +85,9 @@ class TrajectoryPlannerNode(Node):
         self._last = None
         self.inputs = TickedInputs(self, {
             "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
-            "p_b": (topics.P_B, lambda m: messages.decode_feet(m, "P_B")),
-            "p_m": (topics.P_M, lambda m: messages.decode_feet(m, "P_m").positions),
-        }, self._tick, self.reject)
+            "p_b": (topics.P_B, lambda m: decode_feet_cdr(m, "P_B")),
+            "p_m": (topics.P_M, lambda m: decode_feet_cdr(m, "P_m").positions),
+        }, self._tick, self.reject, raw=("p_b", "p_m"))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values
@@ -97,15 +98,13 @@ class TrajectoryPlannerNode(Node):
             t_b = max(0, stamp - p_b.stamp_ns) / 1e9  # t_B = now - period start
             sp = self.core.step(stamp / 1e9, f_d=v["f_d"], p_b=p_b.positions, t_db=p_b.duration_s,
                                 t_b=t_b, p_m=v["p_m"])
-            msg = messages.encode_feet(sp.p_t, stamp, 0.0, sp.v_t, sp.a_t)
-        except ValueError as exc:  # hold the last set-point, re-stamped for this tick
+        except ValueError as exc:  # hold the last set-point, stamped for this tick
             self.reject(type(exc).__name__, str(exc))
-            if self._last is None:
+            sp = self._last
+            if sp is None:
                 return
-            msg = self._last
-            msg.header.stamp = messages.ns_to_stamp(stamp)
-        self._last = msg
-        self._pub.publish(msg)
+        self._last = sp
+        self._pub.publish(encode_feet_cdr(sp.p_t, stamp, 0.0, sp.v_t, sp.a_t))
 
 
 NODES = {cls.NODE_NAME: cls for cls in (PathPlannerNode, TrajectoryPlannerNode)}

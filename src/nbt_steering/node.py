@@ -15,6 +15,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 
 from nbt_common import messages, topics
+from nbt_common.feet_cdr import decode_feet_cdr, encode_feet_cdr
 from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
@@ -41,11 +42,11 @@ class SteeringNode(Node):
         self._pub_a_b = publisher(self, topics.A_B)
         self._last = None
         self.inputs = TickedInputs(self, {
-            "p_p": (topics.P_P, lambda m: messages.decode_feet(m, "P_P")),
+            "p_p": (topics.P_P, lambda m: decode_feet_cdr(m, "P_P")),
             "theta_d": (topics.THETA_D, lambda m: messages.decode_vector3(m, "theta_D")),
             "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
             "theta": (topics.BODY_ANGLE, lambda m: messages.decode_body_angle(m)[1]),
-        }, self._tick, self.reject)
+        }, self._tick, self.reject, raw=("p_p",))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values
@@ -55,7 +56,7 @@ class SteeringNode(Node):
             t_p = max(0, tick.stamp_ns - p_p.stamp_ns) / 1e9
             out = self.core.step(p_p=p_p.positions, t_dp=p_p.duration_s, t_p=t_p, theta_nm=v["theta"],
                                  theta_d=v["theta_d"], f_d=v["f_d"])
-            msgs = (messages.encode_feet(out.p_b, p_p.stamp_ns, out.t_db),
+            msgs = (encode_feet_cdr(out.p_b, p_p.stamp_ns, out.t_db),
                     messages.encode_uint8(out.a_b, A_B_VALUES, "A_B"))
         except ValueError as exc:  # the core refused the inputs: repeat the last outputs
             self.reject(type(exc).__name__, str(exc))

@@ -17,6 +17,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 
 from nbt_common import LEGS, messages, topics
+from nbt_common.feet_cdr import decode_feet_cdr
 from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
@@ -50,14 +51,14 @@ class SupervisorNode(Node):
         self._t_s_ns = round(params.t_s * 1e9)
         inputs = {
             "theta": (topics.BODY_ANGLE, lambda m: messages.decode_body_angle(m)[1]),
-            "p_m": (topics.P_M, lambda m: messages.decode_feet(m, "P_m").positions),
+            "p_m": (topics.P_M, lambda m: decode_feet_cdr(m, "P_m").positions),
             "a_b": (topics.A_B, lambda m: messages.decode_uint8(m, A_B_VALUES, "A_B")),
-            "p_b": (topics.P_B, lambda m: messages.decode_feet(m, "P_B")),
+            "p_b": (topics.P_B, lambda m: decode_feet_cdr(m, "P_B")),
         }
         for leg in LEGS:
             inputs[f"load_{leg}"] = (topics.FOOT_LOAD[leg], lambda m: messages.decode_foot_load(m)[1])
         self.inputs = TickedInputs(self, inputs, self._tick, self.reject,
-                                   seeds={"a_b": A_B_NONE, "p_b": _FEEDBACK_SEED})
+                                   seeds={"a_b": A_B_NONE, "p_b": _FEEDBACK_SEED}, raw=("p_m", "p_b"))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values

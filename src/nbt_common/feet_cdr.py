@@ -1,0 +1,224 @@
+"""Fast CDR codec of the foot signals (trajectory_msgs/MultiDOFJointTrajectory) for raw pub/sub.
+
+rclpy's conversion of this nested message costs about 0.6 ms to deserialize and 0.3 ms to
+build and serialize here, several times per control tick (bench: ``python -m
+nbt_common.feet_cdr``). The nodes therefore publish the bytes made here and subscribe with
+``raw=True``. The bytes are plain CDR (XCDR1, little endian), identical to what rclpy sends,
+so every other subscriber (monitor, recorder, tools) is unaffected (only the padding bytes
+differ: rclpy leaves them uninitialised, here they are zero). Any valid message decodes:
+names in any order, any frame_id, empty velocities or accelerations; invalid or truncated data
+raises :class:`~nbt_common.messages.MessageError` subclasses, like ``messages.decode_feet``.
+
+Layout (alignment relative to the byte after the 4-byte encapsulation header)::
+
+    Header{Time{int32 sec, uint32 nanosec}, string frame_id}
+    string[] joint_names
+    MultiDOFJointTrajectoryPoint[] points:
+        Transform[] transforms       (Vector3 translation, Quaternion rotation: 7 float64)
+        Twist[] velocities           (Vector3 linear, Vector3 angular: 6 float64)
+        Twist[] accelerations
+        Duration time_from_start     (int32 sec, uint32 nanosec)
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+from nbt_common.messages import (
+    FOOT_NAMES,
+    BadValue,
+    FootSignal,
+    WrongSize,
+    _array,
+    _finite,
+    _order,
+    seconds_to_duration,
+)
+from nbt_common.topics import BASE_FRAME
+from nbt_model.frames import rep_to_thesis, thesis_to_rep
+
+__all__ = ["CDR_LE_HEADER", "encode_feet_cdr", "decode_feet_cdr", "stamp_of"]
+
+CDR_LE_HEADER = b"\x00\x01\x00\x00"
+"""Encapsulation: plain CDR, little endian."""
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+class _Writer:
+    def __init__(self) -> None:
+        self.buf = bytearray(CDR_LE_HEADER)
+
+    def align(self, n: int) -> None:
+        self.buf += b"\x00" * (-(len(self.buf) - 4) % n)
+
+    def u32(self, value: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<I", value)
+
+    def i32(self, value: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<i", value)
+
+    def string(self, text: str) -> None:
+        data = text.encode() + b"\x00"
+        self.u32(len(data))
+        self.buf += data
+
+    def doubles(self, values) -> None:
+        self.align(8)
+        self.buf += struct.pack(f"<{len(values)}d", *values)
+
+
+def encode_feet_cdr(
+    positions: np.ndarray,
+    stamp_ns: int,
+    duration_s: float = 0.0,
+    velocities: np.ndarray | None = None,
+    accelerations: np.ndarray | None = None,
+) -> bytes:
+    """The CDR bytes of ``messages.encode_feet(...)`` (same arguments, same validation)."""
+    p = thesis_to_rep(_array("feet.positions", positions, (4, 3)))
+    if stamp_ns < 0:
+        raise BadValue("stamp", f"negative time {stamp_ns} ns")
+    duration = seconds_to_duration(duration_s)
+    w = _Writer()
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    w.i32(sec)
+    w.u32(nanosec)
+    w.string(BASE_FRAME)
+    w.u32(len(FOOT_NAMES))
+    for name in FOOT_NAMES:
+        w.string(name)
+    w.u32(1)  # one point
+    w.u32(4)
+    for row in p.tolist():
+        w.doubles((*row, *_IDENTITY))
+    for name, values in (("velocities", velocities), ("accelerations", accelerations)):
+        if values is None:
+            w.u32(0)
+            continue
+        rep = thesis_to_rep(_array(f"feet.{name}", values, (4, 3)))
+        w.u32(4)
+        for row in rep.tolist():
+            w.doubles((*row, 0.0, 0.0, 0.0))
+    w.i32(duration.sec)
+    w.u32(duration.nanosec)
+    return bytes(w.buf)
+
+
+class _Reader:
+    def __init__(self, data: bytes, what: str) -> None:
+        if len(data) < 4 or data[:2] != CDR_LE_HEADER[:2]:
+            raise WrongSize(what, "not a little-endian CDR message")
+        self.data, self.pos, self.what = data, 4, what
+
+    def _take(self, fmt: str, size: int, align: int) -> tuple:
+        self.pos += -(self.pos - 4) % align
+        end = self.pos + size
+        if end > len(self.data):
+            raise WrongSize(self.what, f"message truncated at byte {self.pos} of {len(self.data)}")
+        out = struct.unpack_from(fmt, self.data, self.pos)
+        self.pos = end
+        return out
+
+    def u32(self) -> int:
+        return self._take("<I", 4, 4)[0]
+
+    def i32(self) -> int:
+        return self._take("<i", 4, 4)[0]
+
+    def count(self, limit: int) -> int:
+        n = self.u32()
+        if n > limit:
+            raise WrongSize(self.what, f"sequence of {n} elements (at most {limit} expected)")
+        return n
+
+    def string(self) -> str:
+        n = self.count(len(self.data))
+        raw = self._take(f"<{n}s", n, 1)[0]
+        if not raw.endswith(b"\x00"):
+            raise WrongSize(self.what, "string without its terminating NUL")
+        return raw[:-1].decode(errors="replace")
+
+    def block(self, rows: int, cols: int) -> np.ndarray:
+        """``rows`` consecutive structs of ``cols`` float64 (no padding between them)."""
+        self.pos += -(self.pos - 4) % 8
+        end = self.pos + 8 * rows * cols
+        if end > len(self.data):
+            raise WrongSize(self.what, f"message truncated at byte {self.pos} of {len(self.data)}")
+        out = np.frombuffer(self.data, "<f8", rows * cols, self.pos).reshape(rows, cols)
+        self.pos = end
+        return out
+
+
+def stamp_of(data: bytes) -> int | None:
+    """header.stamp [ns] of a serialized stamped message, None when too short."""
+    if len(data) < 12:
+        return None
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def decode_feet_cdr(data: bytes, what: str = "feet") -> FootSignal:
+    """CDR bytes of a MultiDOFJointTrajectory -> FootSignal (as ``messages.decode_feet``)."""
+    r = _Reader(data, what)
+    sec, nanosec = r.i32(), r.u32()
+    r.string()  # frame_id
+    names = [r.string() for _ in range(r.count(64))]
+    order = _order(what, names, FOOT_NAMES)
+    n_points = r.count(64)
+    if n_points != 1:
+        raise WrongSize(what, f"expected exactly 1 point, got {n_points}")
+    n = r.count(64)
+    if n != len(names):
+        raise WrongSize(what, f"{n} transforms for {len(names)} names")
+    transforms = r.block(n, 7)
+    rates = []
+    for field in ("velocities", "accelerations"):
+        k = r.count(64)
+        if k not in (0, len(names)):
+            raise WrongSize(what, f"{k} {field} for {len(names)} names")
+        rates.append(r.block(k, 6) if k else None)
+    d_sec, d_nanosec = r.i32(), r.u32()
+    duration = (d_sec * 1_000_000_000 + d_nanosec) / 1e9
+    if duration < 0:
+        raise BadValue(what, f"negative time_from_start {duration}")
+    positions = rep_to_thesis(_finite(what, transforms[order, :3]))
+    velocities, accelerations = (
+        None if arr is None else rep_to_thesis(_finite(what, arr[order, :3])) for arr in rates)
+    return FootSignal(positions=positions, stamp_ns=sec * 1_000_000_000 + nanosec, duration_s=duration,
+                      velocities=velocities, accelerations=accelerations)
+
+
+def _bench() -> None:
+    import json
+    import timeit
+
+    from rclpy.serialization import deserialize_message, serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from nbt_common import messages
+
+    p = np.full((4, 3), 0.1)
+    data = encode_feet_cdr(p, 10, 0.6, p, p)
+    msg = messages.encode_feet(p, 10, 0.6, p, p)
+    n = 2000
+
+    def us(fn) -> float:
+        return timeit.timeit(fn, number=n) / n * 1e6
+
+    out = {
+        "rclpy_encode_serialize_us": us(lambda: serialize_message(messages.encode_feet(p, 10, 0.6, p, p))),
+        "rclpy_deserialize_decode_us": us(lambda: messages.decode_feet(deserialize_message(data, MultiDOFJointTrajectory))),
+        "cdr_encode_us": us(lambda: encode_feet_cdr(p, 10, 0.6, p, p)),
+        "cdr_decode_us": us(lambda: decode_feet_cdr(data)),
+    }
+    assert len(serialize_message(msg)) >= len(data)
+    print("reproduce: .venv/bin/python -m nbt_common.feet_cdr")
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    _bench()

@@ -239,6 +239,14 @@ def test_inverse_all_names_the_unreachable_leg() -> None:
     assert miss.value.leg == "lr" and miss.value.distance > 0.0
 
 
+def test_unreachable_target_message_and_nearest_on_demand() -> None:
+    with pytest.raises(kin.UnreachableTarget) as miss:
+        kin.inverse("lf", [0.1080, -0.0259, 0.0152])  # the thesis' swing apex (erratum 7)
+    assert "nearest" not in str(miss.value)  # the verdict alone costs no search
+    assert miss.value.distance == pytest.approx(0.01092, abs=1e-5)
+    assert "10.92 mm away" in miss.value.describe()
+
+
 # ----------------------------------------------------------------------------------------
 # Jacobian and joint rates
 

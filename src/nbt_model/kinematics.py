@@ -56,21 +56,47 @@ _MAX_CONDITION = 1e8
 
 
 class UnreachableTarget(ValueError):
-    """No joint angles inside the working ranges put the foot of ``leg`` at ``target``.
+    """No joint angles inside the working ranges put the foot of ``leg`` at ``target`` [m].
 
     ``nearest`` is the closest reachable foot point [m] in {xx0}, reached with
-    ``joint_angles`` [rad]; ``distance`` = |target - nearest| [m].
+    ``joint_angles`` [rad]; ``distance`` = |target - nearest| [m]. They are found on first
+    access (a search of a few ms, :func:`nbt_model.reachability.nearest_reachable`), so
+    raising and catching stays cheap for callers that only need the verdict.
     """
 
-    def __init__(self, leg: str, target: np.ndarray, nearest: np.ndarray, joint_angles: np.ndarray) -> None:
+    def __init__(self, leg: str, target: np.ndarray, description: RobotDescription = DESCRIPTION) -> None:
         self.leg = leg
         self.target = target
-        self.nearest = nearest
-        self.joint_angles = joint_angles
-        self.distance = float(np.linalg.norm(target - nearest))
-        super().__init__(
-            f"{leg} foot target {np.round(target, 5).tolist()} m is outside the working ranges; "
-            f"nearest reachable point {np.round(nearest, 5).tolist()} m "
+        self._description = description
+        self._nearest: tuple[np.ndarray, np.ndarray] | None = None
+        super().__init__(f"{leg} foot target {np.round(target, 5).tolist()} m is outside the working ranges")
+
+    def _search(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._nearest is None:
+            from nbt_model.reachability import nearest_reachable  # reachability builds on this module
+
+            self._nearest = nearest_reachable(self.leg, self.target, self._description)
+        return self._nearest
+
+    @property
+    def nearest(self) -> np.ndarray:
+        """The reachable foot point nearest to the target [m], {xx0}."""
+        return self._search()[0]
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """In-range joint angles [rad] reaching :attr:`nearest`."""
+        return self._search()[1]
+
+    @property
+    def distance(self) -> float:
+        """|target - nearest| [m]."""
+        return float(np.linalg.norm(self.target - self.nearest))
+
+    def describe(self) -> str:
+        """The message with the nearest reachable point and the miss distance (runs the search)."""
+        return (
+            f"{self}; nearest reachable point {np.round(self.nearest, 5).tolist()} m "
             f"({self.distance * 1e3:.2f} mm away)"
         )
 
@@ -279,7 +305,7 @@ def inverse(
     ref = None if q_ref is None else _vector(q_ref, "q_ref").tolist()
     q = _solve(target.tolist(), s, limits, ref, description)
     if q is None:
-        raise _unreachable(leg, target, description)
+        raise UnreachableTarget(leg, target, description)
     return np.array(q)
 
 
@@ -296,16 +322,9 @@ def inverse_all(
     for i, (leg, target) in enumerate(zip(LEGS, p.tolist())):
         q = _solve(target, description.knee_offset_sign(leg), description.joint_limits[leg], refs[i], description)
         if q is None:
-            raise _unreachable(leg, p[i], description)
+            raise UnreachableTarget(leg, p[i], description)
         out.append(q)
     return np.array(out)
-
-
-def _unreachable(leg: str, target: np.ndarray, description: RobotDescription) -> UnreachableTarget:
-    from nbt_model.reachability import nearest_reachable  # reachability builds on this module
-
-    nearest, angles = nearest_reachable(leg, target, description)
-    return UnreachableTarget(leg, target, nearest, angles)
 
 
 # ----------------------------------------------------------------------------------------

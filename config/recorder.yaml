@@ -3,4 +3,5 @@ recorder:
   ros__parameters:
     compression: zstd
     flush_interval_s: 1.0
-    urdf_path: ""
+    queue_depth: 1000
+    urdf_path: urdf/nbt.urdf

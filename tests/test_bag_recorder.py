@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
+import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -11,6 +15,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -19,21 +24,30 @@ from test_bag_compat import assert_bag_compatible
 
 from nbt_common import topics as graph
 from nbt_model.urdf_gen import URDF_PATH
-from nbt_tools.reader import read_decoded, read_messages
+from nbt_tools.cli import main as nbt_main
+from nbt_tools.reader import read_decoded, read_info, read_messages
+from nbt_tools.recover import recover
 from nbt_tools.recorder import TF_STATIC_TOPIC, TF_TOPIC, Recorder, RecorderParams
 from nbt_tools.replay import Replayer
 from nbt_tools.synthetic import synthetic_messages, write_synthetic_bag
+from nbt_tools.writer import BagError
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 TICKS = 50
 DEADLINE_S = 20.0
+def _domain(block: int) -> int:
+    """A ROS domain id of its own per test (and per process) in 10..99; Fast DDS may keep stale
+    endpoints of an ended process around for a while, so tests do not share domains."""
+    return 10 + 30 * block + os.getpid() % 30
+
+
 RECORDED = (graph.CLOCK, graph.ROBOT_DESCRIPTION, graph.JOINT_STATES, graph.ODOM, graph.F_D, graph.P_B)
 
 
 @pytest.fixture
 def context() -> Context:
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=60 + os.getpid() % 40)
+    rclpy.init(context=ctx, domain_id=_domain(0))
     yield ctx
     ctx.try_shutdown()
 
@@ -124,3 +138,81 @@ def test_replay_republishes_exact_bytes_with_clock(tmp_path: Path, context: Cont
     clocks = [deserialize_message(b, graph.CLOCK.type).clock for b in received["/clock"]]
     assert [c.sec * 10**9 + c.nanosec for c in clocks] == [k * 10_000_000 for k in range(30)]
     assert stats.wall_seconds >= stats.bag_seconds / 20.0
+
+
+def _run_recorder_process(bag: Path, domain_id: int, stop_signal: signal.Signals, ticks: int,
+                          before_stop: Callable[[], None] = lambda: None) -> dict[str, int]:
+    """Start ``python -m nbt_tools.recorder``, publish ``ticks`` ticks, stop it; return what was published."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    proc = subprocess.Popen([sys.executable, "-m", "nbt_tools.recorder", "--output", str(bag),
+                             "--topics", *(t.name for t in RECORDED)], env=env, stderr=subprocess.PIPE, text=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    source = Node("source", context=ctx)
+    # The graph publishes once per tick; this burst needs a history deep enough to hold it until
+    # acknowledged (reliability and durability as the graph's, so the recorder matches as in a run).
+    pubs = {t.name: source.create_publisher(t.type, t.name, QoSProfile(
+        depth=1000, reliability=t.qos.reliability, durability=t.qos.durability)) for t in RECORDED}
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(source)
+    counts = {t.name: 0 for t in RECORDED}
+    try:
+        _spin_until(executor, lambda: all(p.get_subscription_count() for p in pubs.values()))
+        for topic, _, msg in synthetic_messages(ticks / 100.0, urdf_xml=URDF_PATH.read_text()):
+            if topic.name in pubs:
+                pubs[topic.name].publish(msg)
+                counts[topic.name] += 1
+        for pub in pubs.values():
+            assert pub.wait_for_all_acked(Duration(seconds=DEADLINE_S))
+        before_stop()
+        proc.send_signal(stop_signal)
+        _, err = proc.communicate(timeout=DEADLINE_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        executor.shutdown()
+        source.destroy_node()
+        ctx.try_shutdown()
+    assert proc.returncode == (0 if stop_signal == signal.SIGTERM else -signal.SIGKILL), err
+    return counts
+
+
+def test_recorder_process_closes_the_bag_on_sigterm(tmp_path: Path) -> None:
+    bag = tmp_path / "process"
+    published = _run_recorder_process(bag, _domain(1), signal.SIGTERM, ticks=120)
+    counts = assert_bag_compatible(bag)
+    assert {t: counts[t] for t in published} == published
+    assert counts[TF_TOPIC] == published["/joint_states"] + published["/odom"]
+
+
+def _recoverable_end_ns(bag: Path, scratch: Path) -> int:
+    """Log time up to which a copy of the (still open) bag can be recovered [ns]; -1 if none."""
+    shutil.rmtree(scratch, ignore_errors=True)
+    scratch.mkdir()
+    source = bag / f"{bag.name}_0.mcap"
+    if not source.is_file() or source.stat().st_size == 0:
+        return -1
+    shutil.copy(source, scratch / f"{scratch.name}_0.mcap")
+    try:
+        return recover(scratch).end_ns
+    except BagError:
+        return -1
+
+
+def test_recorder_process_killed_is_recovered(tmp_path: Path) -> None:
+    bag = tmp_path / "killed"
+    ticks = 350
+    last_tick_ns = (ticks - 1) * 10_000_000
+    flushed_ns = last_tick_ns - 1_000_000_000 - 10_000_000  # flushed at least once per simulated second
+
+    def wait_until_flushed() -> None:
+        deadline = time.monotonic() + DEADLINE_S
+        while _recoverable_end_ns(bag, tmp_path / "scratch") < flushed_ns:
+            assert time.monotonic() < deadline, "the recorder did not flush its chunks"
+
+    published = _run_recorder_process(bag, _domain(2), signal.SIGKILL, ticks, wait_until_flushed)
+    assert nbt_main(["bag", "recover", str(bag)]) == 0
+    counts = assert_bag_compatible(bag)
+    assert read_info(bag).end_ns >= flushed_ns
+    assert counts["/clock"] >= published["/clock"] - 101
+    assert all(counts.get(t, 0) <= n for t, n in published.items())

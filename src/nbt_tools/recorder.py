@@ -1,15 +1,17 @@
 """The recorder node: every graph topic, exact bytes, into a rosbag2 bag; plus /tf and /tf_static.
 
-It only listens (``raw=True`` subscriptions with each topic's own QoS from
-:mod:`nbt_common.topics`), so a recorded run equals an unrecorded one. Like
+It only listens (``raw=True`` subscriptions with each topic's reliability and durability from
+:mod:`nbt_common.topics` and a deep queue), so a recorded run equals an unrecorded one. Like
 robot_state_publisher it turns /joint_states into ``/tf`` (parent -> child of every movable URDF
 joint) and the fixed joints into ``/tf_static``; /odom gives odom -> base_link on ``/tf``. These
-transforms are written to the bag only, not published. Log times are the node's clock (sim time
-from /clock), i.e. receive times.
+transforms are written to the bag only, not published. Log times are receive times in sim time:
+the latest /clock received by the recorder's own (reliable, deep) subscription, which unlike
+rclpy's best-effort time source sees every tick (0 before the first); the system clock when
+/clock is not among the recorded topics.
 
 Run: ``python -m nbt_tools.recorder --output PATH [--params-file config/recorder.yaml]``.
-SIGINT or SIGTERM closes the bag (summary, metadata.yaml); after a SIGKILL use
-``nbt bag recover PATH``.
+SIGINT or SIGTERM handles what has been received, then closes the bag (summary,
+metadata.yaml); after a SIGKILL use ``nbt bag recover PATH``.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -25,11 +28,12 @@ from pathlib import Path
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -38,7 +42,7 @@ from nbt_common.params import CONFIG_DIR, exit_on_config_error, load, param
 from nbt_tools.msgdefs import type_name_of
 from nbt_tools.qos import from_rclpy
 from nbt_tools.tf_tree import TfTree, TfTreeError, transform_stamped
-from nbt_tools.writer import BagWriter
+from nbt_tools.writer import BagError, BagWriter
 
 __all__ = ["RecorderParams", "Recorder", "TF_TOPIC", "TF_STATIC_TOPIC", "TF_TYPE", "TF_QOS",
            "TF_STATIC_QOS", "main"]
@@ -53,6 +57,8 @@ TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """tf2's QoS for /tf_static (latched)."""
 NODE_NAME = "recorder"
+REPO_ROOT = CONFIG_DIR.parent
+_SPIN_TIMEOUT_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -62,7 +68,10 @@ class RecorderParams:
     compression: str = param("zstd", "chunk compression of the MCAP file", choices=("zstd", "lz4"))
     flush_interval_s: float = param(1.0, "longest span of log time held in an open chunk (crash loss bound)",
                                     unit="s", min=0.01, max=60.0)
-    urdf_path: str = param("", "URDF for /tf and /tf_static; empty: the URDF received on /robot_description")
+    queue_depth: int = param(1000, "subscription queue depth per topic (messages buffered while the recorder "
+                             "lags; reliability and durability follow the publisher)", min=1, max=100000)
+    urdf_path: str = param("urdf/nbt.urdf", "URDF for /tf and /tf_static, relative to the repository root; "
+                           "empty: the URDF received on /robot_description")
 
 
 class Recorder(Node):
@@ -70,21 +79,27 @@ class Recorder(Node):
 
     def __init__(self, output: Path | str, params: RecorderParams = RecorderParams(),
                  topics: Sequence[graph.Topic] = graph.ALL_TOPICS, *, context: Context | None = None) -> None:
-        super().__init__(NODE_NAME, context=context,
-                         parameter_overrides=[Parameter("use_sim_time", value=True)])
+        super().__init__(NODE_NAME, context=context)
         self.writer = BagWriter(output, compression=params.compression,
                                 flush_interval_ns=int(round(params.flush_interval_s * 1e9)))
         self._tf_tree: TfTree | None = None
+        self._sim_time = any(t.name == graph.CLOCK.name for t in topics)
+        self._clock_ns = 0
         for topic in topics:
             self.writer.add_topic(topic.name, type_name_of(topic.type), [from_rclpy(topic.qos)])
-            self.create_subscription(topic.type, topic.name, partial(self._on_message, topic.name),
-                                     topic.qos, raw=True)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(topic.qos.depth, params.queue_depth),
+                             reliability=topic.qos.reliability, durability=topic.qos.durability)
+            self.create_subscription(topic.type, topic.name, partial(self._on_message, topic.name), qos, raw=True)
         self.writer.add_topic(TF_TOPIC, TF_TYPE, [from_rclpy(TF_QOS)])
         self.writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, [from_rclpy(TF_STATIC_QOS)])
         if params.urdf_path:
-            self._set_urdf(Path(params.urdf_path).read_text(encoding="utf-8"))
+            self._set_urdf((REPO_ROOT / params.urdf_path).read_text(encoding="utf-8"))
 
     def _now_ns(self) -> int:
+        """Receive time: the latest /clock received (0 before the first) or, when /clock is not
+        recorded, the node's (system) clock."""
+        if self._sim_time:
+            return self._clock_ns
         return self.get_clock().now().nanoseconds
 
     def _set_urdf(self, urdf_xml: str) -> None:
@@ -98,6 +113,9 @@ class Recorder(Node):
                                   self._now_ns())
 
     def _on_message(self, topic: str, data: bytes) -> None:
+        if topic == graph.CLOCK.name:
+            clock = deserialize_message(data, Clock).clock
+            self._clock_ns = max(self._clock_ns, clock.sec * 10**9 + clock.nanosec)
         now = self._now_ns()
         self.writer.write(topic, data, now)
         if topic == graph.JOINT_STATES.name and self._tf_tree is not None:
@@ -122,6 +140,13 @@ class Recorder(Node):
         tf = transform_stamped(msg.header.frame_id or graph.ODOM_FRAME, msg.child_frame_id or graph.BASE_FRAME,
                                stamp_ns, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
         self.writer.write_message(TF_TOPIC, {"transforms": [tf]}, now)
+
+    def drain(self, executor: Executor, quiet_s: float = _SPIN_TIMEOUT_S) -> None:
+        """Handle what has been received until nothing arrives for ``quiet_s``."""
+        before = -1
+        while (written := sum(t.message_count for t in self.writer.topics)) != before:
+            before = written
+            executor.spin_once(timeout_sec=quiet_s)
 
     def close(self) -> None:
         """Close the bag (summary and metadata.yaml)."""
@@ -152,15 +177,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"recorder: unknown topic(s) {unknown}; known: {sorted(known)}", file=sys.stderr)
             return 2
         selected = tuple(known[t] for t in args.topics)
-    rclpy.init(args=["prog", *args_all])
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    rclpy.init(args=["prog", *args_all], signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     node = None
     try:
-        node = Recorder(args.output, params, selected)
+        try:
+            node = Recorder(args.output, params, selected)
+        except (BagError, OSError) as exc:
+            print(f"recorder: cannot record: {exc}", file=sys.stderr)
+            return 1
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
+        node.drain(executor)
+    except ExternalShutdownException:
         pass
     finally:
         if node is not None:

@@ -1,6 +1,7 @@
 """The launcher's monitor node: watches what the graph publishes and sums a run up.
 
-It only subscribes (with the topics' own QoS): /joint_states (tick time, every driver has it),
+It only subscribes (the topics' reliability and durability, with a deep queue so that a
+monitor starved of CPU drops nothing): /joint_states (tick time, every driver has it),
 /odom (ground truth, if the driver has it), /nbt/f_d, /nbt/joint_commands and
 /nbt/supervisor_state. A fall: base_link below ``FALL_HEIGHT_FRACTION`` of its initial height
 or |roll| or |pitch| above ``FALL_TILT_RAD``.
@@ -14,6 +15,7 @@ import time
 import numpy as np
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from nbt_common import messages, topics
 from nbt_model.geometry import DESCRIPTION, LEG_JOINT_NAMES
@@ -23,6 +25,8 @@ __all__ = ["FALL_HEIGHT_FRACTION", "FALL_TILT_RAD", "Monitor"]
 
 FALL_HEIGHT_FRACTION = 0.5
 FALL_TILT_RAD = 0.8
+MONITOR_DEPTH = 100_000
+"""Messages each monitor subscription may queue (a deeper reader than TICK_DEPTH is compatible)."""
 _LIMITS = DESCRIPTION.limits_array().reshape(-1, 2)
 
 
@@ -50,7 +54,8 @@ class Monitor(Node):
         for topic, callback in ((topics.JOINT_STATES, self._on_joints), (topics.ODOM, self._on_odom),
                                 (topics.F_D, self._on_f_d), (topics.JOINT_COMMANDS, self._on_command),
                                 (topics.SUPERVISOR_STATE, self._on_state)):
-            self.create_subscription(topic.type, topic.name, callback, topic.qos)
+            qos = QoSProfile(depth=MONITOR_DEPTH, reliability=topic.qos.reliability, durability=topic.qos.durability)
+            self.create_subscription(topic.type, topic.name, callback, qos)
 
     def _on_joints(self, msg) -> None:
         if messages.stamp_to_ns(msg.header.stamp) > self.until_ns:

@@ -197,19 +197,16 @@ def table_10_1_report(description: RobotDescription = DESCRIPTION) -> str:
     lines = ["Table 10.1 reproduced (foot in {xx0} [m]; IK error = max |theta_IK - theta| [rad])"]
     lines.append(f"{'test':>4}  {'thesis LF':>25}  " + "  ".join(f"{leg:>25}" for leg in LEGS) + "  IK error")
     for i, (q, printed) in enumerate(zip(TABLE_10_1_INPUTS, TABLE_10_1_LF), start=1):
-        cells, errors = [], []
+        cells, errors, out_of_range = [], [], []
         for leg in LEGS:
             p = kinematics.forward(leg, q, description)
             cells.append(f"{_vec(p):>25}")
             try:
                 errors.append(float(np.max(np.abs(kinematics.inverse(leg, p, description=description) - q))))
             except kinematics.UnreachableTarget:
-                errors.append(math.nan)
-        worst = "out of range on " + ",".join(l for l, e in zip(LEGS, errors) if math.isnan(e)) if any(
-            math.isnan(e) for e in errors
-        ) else ""
-        finite = [e for e in errors if not math.isnan(e)]
-        lines.append(f"{i:>4}  {_vec(printed):>25}  " + "  ".join(cells) + f"  {max(finite):.1e} {worst}".rstrip())
+                out_of_range.append(leg)
+        note = f" out of range on {','.join(out_of_range)}" if out_of_range else ""
+        lines.append(f"{i:>4}  {_vec(printed):>25}  " + "  ".join(cells) + f"  {max(errors):.1e}{note}")
     return "\n".join(lines)
 
 

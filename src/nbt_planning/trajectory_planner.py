@@ -39,8 +39,9 @@ from nbt_planning.signals import (
 
 __all__ = ["TrajectoryPlannerParams", "Setpoint", "TrajectoryPlanner"]
 
-_TICK_TOL = 1e-9
-"""Fraction of t_s within which two times are the same tick (float round-off of k * t_s)."""
+_TICK_TOL = 1e-6
+"""Fraction of t_s within which two times are the same tick (float round-off of k * t_s, and
+t_B derived from nanosecond ROS stamps)."""
 
 
 @dataclass(frozen=True)

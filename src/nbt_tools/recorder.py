@@ -20,6 +20,7 @@ import argparse
 import signal
 import sys
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -59,6 +60,8 @@ TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability
 NODE_NAME = "recorder"
 REPO_ROOT = CONFIG_DIR.parent
 _SPIN_TIMEOUT_S = 0.1
+_DRAIN_QUIET_S = 0.3
+"""At shutdown, stop once nothing new was written for this long [s]."""
 
 
 @dataclass(frozen=True)
@@ -141,12 +144,15 @@ class Recorder(Node):
                                stamp_ns, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
         self.writer.write_message(TF_TOPIC, {"transforms": [tf]}, now)
 
-    def drain(self, executor: Executor, quiet_s: float = _SPIN_TIMEOUT_S) -> None:
-        """Handle what has been received until nothing arrives for ``quiet_s``."""
-        before = -1
-        while (written := sum(t.message_count for t in self.writer.topics)) != before:
-            before = written
-            executor.spin_once(timeout_sec=quiet_s)
+    def drain(self, executor: Executor, quiet_s: float = _DRAIN_QUIET_S) -> None:
+        """Handle what has been received until nothing new is written for ``quiet_s`` [s]."""
+        written = -1
+        last_change = time.monotonic()
+        while time.monotonic() - last_change < quiet_s:
+            executor.spin_once(timeout_sec=quiet_s / 4)
+            now_written = sum(t.message_count for t in self.writer.topics)
+            if now_written != written:
+                written, last_change = now_written, time.monotonic()
 
     def close(self) -> None:
         """Close the bag (summary and metadata.yaml)."""

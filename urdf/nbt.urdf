@@ -3,9 +3,9 @@
 <robot name="nbt">
   <link name="base_link">
     <inertial>
-      <origin xyz="0.014010989011 0 0" rpy="0 0 0"/>
+      <origin xyz="0.014010989010989008 0 0" rpy="0 0 0"/>
       <mass value="0.29"/>
-      <inertia ixx="0.000211429333333" ixy="0" ixz="0" iyy="0.000693517267544" iyz="0" izz="0.000800886867544"/>
+      <inertia ixx="0.0002114293333333333" ixy="0" ixz="0" iyy="0.0006935172675441775" iyz="0" izz="0.0008008868675441774"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -20,7 +20,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.116"/>
-      <inertia ixx="7.37466133333e-05" ixy="0" ixz="0" iyy="3.33399466667e-05" iyz="0" izz="6.54626666667e-05"/>
+      <inertia ixx="7.374661333333332e-05" ixy="0" ixz="0" iyy="3.333994666666667e-05" iyz="0" izz="6.546266666666666e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -35,7 +35,7 @@
     <inertial>
       <origin xyz="0 0 0.05" rpy="0 0 0"/>
       <mass value="0.116"/>
-      <inertia ixx="0.000109757653333" ixy="0" ixz="0" iyy="0.000109757653333" iyz="0" izz="2.61819733333e-05"/>
+      <inertia ixx="0.00010975765333333336" ixy="0" ixz="0" iyy="0.00010975765333333336" iyz="0" izz="2.6181973333333337e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.05" rpy="0 0 0"/>
@@ -57,7 +57,7 @@
     <inertial>
       <origin xyz="0.065 0 0" rpy="0 0 0"/>
       <mass value="0.058"/>
-      <inertia ixx="1.68185016667e-05" ixy="0" ixz="0" iyy="8.64185016667e-05" iyz="0" izz="9.37666666667e-05"/>
+      <inertia ixx="1.681850166666667e-05" ixy="0" ixz="0" iyy="8.641850166666669e-05" iyz="0" izz="9.376666666666668e-05"/>
     </inertial>
     <visual>
       <origin xyz="0.065 0 0" rpy="0 0 0"/>
@@ -84,16 +84,16 @@
   </link>
   <link name="lf_upper_leg">
     <inertial>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <mass value="0.116"/>
-      <inertia ixx="6.81934033333e-05" ixy="0" ixz="0" iyy="6.81934033333e-05" iyz="0" izz="2.61819733333e-05"/>
+      <inertia ixx="6.819340333333334e-05" ixy="0" ixz="0" iyy="6.819340333333334e-05" iyz="0" izz="2.6181973333333337e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </collision>
   </link>
@@ -101,7 +101,7 @@
     <inertial>
       <origin xyz="0.011 0 -0.0433" rpy="0 0 0"/>
       <mass value="0.0734"/>
-      <inertia ixx="4.64839753333e-05" ixy="0" ixz="0" iyy="4.64839753333e-05" iyz="0" izz="1.22333333333e-06"/>
+      <inertia ixx="4.648397533333333e-05" ixy="0" ixz="0" iyy="4.648397533333333e-05" iyz="0" izz="1.2233333333333334e-06"/>
     </inertial>
     <visual>
       <origin xyz="0.011 0 -0.0433" rpy="0 0 0"/>
@@ -149,16 +149,16 @@
   </link>
   <link name="rf_upper_leg">
     <inertial>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <mass value="0.116"/>
-      <inertia ixx="6.81934033333e-05" ixy="0" ixz="0" iyy="6.81934033333e-05" iyz="0" izz="2.61819733333e-05"/>
+      <inertia ixx="6.819340333333334e-05" ixy="0" ixz="0" iyy="6.819340333333334e-05" iyz="0" izz="2.6181973333333337e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </collision>
   </link>
@@ -166,7 +166,7 @@
     <inertial>
       <origin xyz="0.011 0 -0.0433" rpy="0 0 0"/>
       <mass value="0.0734"/>
-      <inertia ixx="4.64839753333e-05" ixy="0" ixz="0" iyy="4.64839753333e-05" iyz="0" izz="1.22333333333e-06"/>
+      <inertia ixx="4.648397533333333e-05" ixy="0" ixz="0" iyy="4.648397533333333e-05" iyz="0" izz="1.2233333333333334e-06"/>
     </inertial>
     <visual>
       <origin xyz="0.011 0 -0.0433" rpy="0 0 0"/>
@@ -214,16 +214,16 @@
   </link>
   <link name="lr_upper_leg">
     <inertial>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <mass value="0.116"/>
-      <inertia ixx="6.81934033333e-05" ixy="0" ixz="0" iyy="6.81934033333e-05" iyz="0" izz="2.61819733333e-05"/>
+      <inertia ixx="6.819340333333334e-05" ixy="0" ixz="0" iyy="6.819340333333334e-05" iyz="0" izz="2.6181973333333337e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </collision>
   </link>
@@ -231,7 +231,7 @@
     <inertial>
       <origin xyz="-0.011 0 -0.0433" rpy="0 0 0"/>
       <mass value="0.0734"/>
-      <inertia ixx="4.64839753333e-05" ixy="0" ixz="0" iyy="4.64839753333e-05" iyz="0" izz="1.22333333333e-06"/>
+      <inertia ixx="4.648397533333333e-05" ixy="0" ixz="0" iyy="4.648397533333333e-05" iyz="0" izz="1.2233333333333334e-06"/>
     </inertial>
     <visual>
       <origin xyz="-0.011 0 -0.0433" rpy="0 0 0"/>
@@ -279,16 +279,16 @@
   </link>
   <link name="rr_upper_leg">
     <inertial>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <mass value="0.116"/>
-      <inertia ixx="6.81934033333e-05" ixy="0" ixz="0" iyy="6.81934033333e-05" iyz="0" izz="2.61819733333e-05"/>
+      <inertia ixx="6.819340333333334e-05" ixy="0" ixz="0" iyy="6.819340333333334e-05" iyz="0" izz="2.6181973333333337e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0 0 -0.0273" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.027300000000000005" rpy="0 0 0"/>
       <geometry><box size="0.0368 0.0368 0.0755"/></geometry>
     </collision>
   </link>
@@ -296,7 +296,7 @@
     <inertial>
       <origin xyz="-0.011 0 -0.0433" rpy="0 0 0"/>
       <mass value="0.0734"/>
-      <inertia ixx="4.64839753333e-05" ixy="0" ixz="0" iyy="4.64839753333e-05" iyz="0" izz="1.22333333333e-06"/>
+      <inertia ixx="4.648397533333333e-05" ixy="0" ixz="0" iyy="4.648397533333333e-05" iyz="0" izz="1.2233333333333334e-06"/>
     </inertial>
     <visual>
       <origin xyz="-0.011 0 -0.0433" rpy="0 0 0"/>
@@ -366,21 +366,21 @@
     <child link="lf_shoulder_pitch_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.57079632679" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="lf_shoulder_roll_joint" type="revolute">
     <parent link="lf_shoulder_pitch_link"/>
     <child link="lf_upper_leg"/>
     <origin xyz="0 0 -0.011" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.785398163397" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="-0.7853981633974483" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="lf_knee_joint" type="revolute">
     <parent link="lf_upper_leg"/>
     <child link="lf_lower_leg"/>
     <origin xyz="0 0 -0.0656" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="0" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="lf_foot_fixed_joint" type="fixed">
     <parent link="lf_lower_leg"/>
@@ -397,21 +397,21 @@
     <child link="rf_shoulder_pitch_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.57079632679" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="rf_shoulder_roll_joint" type="revolute">
     <parent link="rf_shoulder_pitch_link"/>
     <child link="rf_upper_leg"/>
     <origin xyz="0 0 -0.011" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-1.57079632679" upper="0.785398163397" effort="1" velocity="6.98"/>
+    <limit lower="-1.5707963267948966" upper="0.7853981633974483" effort="1" velocity="6.98"/>
   </joint>
   <joint name="rf_knee_joint" type="revolute">
     <parent link="rf_upper_leg"/>
     <child link="rf_lower_leg"/>
     <origin xyz="0 0 -0.0656" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="0" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="rf_foot_fixed_joint" type="fixed">
     <parent link="rf_lower_leg"/>
@@ -428,21 +428,21 @@
     <child link="lr_shoulder_pitch_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.57079632679" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="lr_shoulder_roll_joint" type="revolute">
     <parent link="lr_shoulder_pitch_link"/>
     <child link="lr_upper_leg"/>
     <origin xyz="0 0 -0.011" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.785398163397" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="-0.7853981633974483" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="lr_knee_joint" type="revolute">
     <parent link="lr_upper_leg"/>
     <child link="lr_lower_leg"/>
     <origin xyz="0 0 -0.0656" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="0" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="lr_foot_fixed_joint" type="fixed">
     <parent link="lr_lower_leg"/>
@@ -459,21 +459,21 @@
     <child link="rr_shoulder_pitch_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.57079632679" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="rr_shoulder_roll_joint" type="revolute">
     <parent link="rr_shoulder_pitch_link"/>
     <child link="rr_upper_leg"/>
     <origin xyz="0 0 -0.011" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-1.57079632679" upper="0.785398163397" effort="1" velocity="6.98"/>
+    <limit lower="-1.5707963267948966" upper="0.7853981633974483" effort="1" velocity="6.98"/>
   </joint>
   <joint name="rr_knee_joint" type="revolute">
     <parent link="rr_upper_leg"/>
     <child link="rr_lower_leg"/>
     <origin xyz="0 0 -0.0656" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="1.57079632679" effort="1" velocity="6.98"/>
+    <limit lower="0" upper="1.5707963267948966" effort="1" velocity="6.98"/>
   </joint>
   <joint name="rr_foot_fixed_joint" type="fixed">
     <parent link="rr_lower_leg"/>

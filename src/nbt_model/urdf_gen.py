@@ -62,7 +62,6 @@ HIP_JOINT, NECK_TILT_JOINT, NECK_PAN_JOINT, HEAD_TILT_JOINT = BODY_JOINT_NAMES =
 JOINT_NAMES: tuple[str, ...] = LEG_JOINT_NAMES + BODY_JOINT_NAMES
 """All 16 actuated joints: the 12 leg joints in LEGS order, then hip and neck/head."""
 ROBOT_NAME = "nbt"
-_SIGNIFICANT_DIGITS = 12  # stable text; far below the 1e-9 m agreement the model needs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -281,8 +280,10 @@ def build_tree(desc: Mapping[str, Any]) -> RobotTree:
 
 
 def _num(x: float) -> str:
-    text = f"{float(x):.{_SIGNIFICANT_DIGITS}g}"
-    return "0" if float(text) == 0.0 else text
+    """Shortest text that reads back as exactly ``x``: joint limits such as pi/2 must not shrink
+    below the values the IK works with."""
+    text = repr(float(x) + 0.0)  # + 0.0 turns -0.0 into 0.0
+    return text.removesuffix(".0")
 
 
 def _nums(values: Sequence[float]) -> str:

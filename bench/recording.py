@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""Recording benchmarks: bag size per simulated minute, write throughput, replay rate, and the
+recorder's overhead on the lockstep real-time factor of the real graph.
+
+- synthetic: every graph topic at the graph's rates (100 Hz control, nbt_tools.synthetic) for
+  ``--sim-s`` simulated seconds; CDR encoding and bag writing timed separately.
+- replay: ``nbt bag replay`` core at an unlimited rate, no subscriber, isolated domain.
+- graph: ``launch/walk.py --duration D`` in lockstep, without and with ``--record``; overhead =
+  1 - rtf(recorded) / rtf(unrecorded). Skipped with ``--no-graph``.
+
+Reproduce: ``.venv/bin/python bench/recording.py`` (about 2 min here). Last line: JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MIB = 1024 * 1024
+
+
+def synthetic(sim_s: float, tmp: Path) -> dict:
+    from nbt_common import topics as graph
+    from nbt_tools import cdr
+    from nbt_tools.msgdefs import type_name_of
+    from nbt_tools.qos import from_rclpy
+    from nbt_tools.reader import read_info
+    from nbt_tools.synthetic import synthetic_messages
+    from nbt_tools.writer import BagWriter
+
+    messages = list(synthetic_messages(sim_s))
+    t0 = time.perf_counter()
+    encoded = [(topic.name, ns, cdr.encode(type_name_of(topic.type), msg)) for topic, ns, msg in messages]
+    encode_s = time.perf_counter() - t0
+    payload = sum(len(data) for _, _, data in encoded)
+    bag = tmp / "synthetic"
+    t0 = time.perf_counter()
+    with BagWriter(bag) as writer:
+        for topic in graph.ALL_TOPICS:
+            writer.add_topic(topic.name, type_name_of(topic.type), [from_rclpy(topic.qos)])
+        for name, ns, data in encoded:
+            writer.write(name, data, ns)
+    write_s = time.perf_counter() - t0
+    info = read_info(bag)
+    return {
+        "synthetic_sim_s": sim_s,
+        "synthetic_messages": len(encoded),
+        "synthetic_mib_per_sim_min": round(info.size_bytes / MIB * 60.0 / sim_s, 3),
+        "compression_ratio": round(payload / info.size_bytes, 2),
+        "write_msgs_per_s": round(len(encoded) / write_s),
+        "write_mib_per_s": round(payload / MIB / write_s, 2),
+        "write_sim_s_per_wall_s": round(sim_s / write_s, 1),
+        "encode_msgs_per_s": round(len(encoded) / encode_s),
+        "_bag": str(bag),
+    }
+
+
+def replay_rate(bag: Path) -> dict:
+    import rclpy
+    from rclpy.context import Context
+
+    from nbt_tools.replay import Replayer
+
+    context = Context()
+    rclpy.init(context=context, domain_id=150 + os.getpid() % 80)
+    replayer = Replayer(bag, rate=1e9, context=context)
+    try:
+        stats = replayer.play()
+    finally:
+        replayer.destroy()
+        context.try_shutdown()
+    return {
+        "replay_msgs_per_s": round(stats.messages / stats.wall_seconds),
+        "replay_max_rate_x": round(stats.bag_seconds / stats.wall_seconds, 1),
+    }
+
+
+def walk(duration_s: float, record: Path | None) -> dict:
+    argv = [sys.executable, str(ROOT / "launch" / "walk.py"), "--duration", str(duration_s), "--seed", "3"]
+    if record is not None:
+        argv += ["--record", str(record)]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + (os.getpid() + 7) % 80), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=60 + 30 * duration_s)
+    if proc.returncode != 0:
+        raise SystemExit(f"walk.py failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def graph(duration_s: float, repeats: int, tmp: Path) -> dict:
+    from nbt_tools.reader import read_info
+
+    plain, recorded = [], []
+    size = 0
+    for i in range(repeats):  # interleaved, so machine load affects both alike
+        plain.append(walk(duration_s, None)["rtf"])
+        bag = tmp / f"walk{i}"
+        recorded.append(walk(duration_s, bag)["rtf"])
+        size = read_info(bag).size_bytes
+    rtf_plain, rtf_rec = sorted(plain)[len(plain) // 2], sorted(recorded)[len(recorded) // 2]
+    return {
+        "graph_sim_s": duration_s,
+        "graph_rtf_unrecorded": round(rtf_plain, 3),
+        "graph_rtf_recorded": round(rtf_rec, 3),
+        "recording_overhead_pct": round(100.0 * (1.0 - rtf_rec / rtf_plain), 1),
+        "graph_mib_per_sim_min": round(size / MIB * 60.0 / duration_s, 3),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sim-s", type=float, default=60.0, help="synthetic simulated seconds (default 60)")
+    parser.add_argument("--graph-s", type=float, default=10.0, help="graph run length [sim s] (default 10)")
+    parser.add_argument("--repeats", type=int, default=3, help="graph runs per variant, median taken (default 3)")
+    parser.add_argument("--no-graph", action="store_true", help="skip the real-graph overhead runs")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="nbt_bench_rec_") as tmp:
+        result = synthetic(args.sim_s, Path(tmp))
+        result.update(replay_rate(Path(result.pop("_bag"))))
+        if not args.no_graph:
+            result.update(graph(args.graph_s, args.repeats, Path(tmp)))
+    for key, value in result.items():
+        print(f"{key:28s} {value}")
+    print("reproduce: .venv/bin/python bench/recording.py " + " ".join(argv or sys.argv[1:]))
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

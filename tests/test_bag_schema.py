@@ -140,3 +140,22 @@ def test_qos_from_rclpy_writes_infinite_durations() -> None:
 def test_qos_rejects_unknown_policy() -> None:
     with pytest.raises(ValueError, match="reliability"):
         QosProfile(reliability="sometimes")
+
+
+frame = st.text(alphabet="abcdefghijklmnopqrstuvwxyz_/", max_size=12)
+
+
+@given(transforms=st.lists(st.fixed_dictionaries({
+    "header": st.fixed_dictionaries({"stamp": st.fixed_dictionaries({"sec": st.integers(-2**31, 2**31 - 1),
+                                                                      "nanosec": st.integers(0, 2**32 - 1)}),
+                                      "frame_id": frame}),
+    "child_frame_id": frame,
+    "transform": st.fixed_dictionaries({
+        "translation": st.fixed_dictionaries({k: finite for k in "xyz"}),
+        "rotation": st.fixed_dictionaries({k: finite for k in "xyzw"})}),
+}), max_size=4))
+def test_fast_tf_encoder_equals_the_schema_encoder(transforms: list[dict]) -> None:
+    fast = cdr.encode_tf_message(transforms)
+    assert fast == cdr.encode(cdr.TF_MESSAGE, {"transforms": transforms})
+    decoded = cdr.decode(cdr.TF_MESSAGE, fast)
+    assert [t.child_frame_id for t in decoded.transforms] == [t["child_frame_id"] for t in transforms]

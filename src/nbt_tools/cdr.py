@@ -8,8 +8,9 @@ takes the schema text of :func:`nbt_tools.msgdefs.message_definition`.
 
 from __future__ import annotations
 
+import struct
 from array import array
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from functools import cache
 from typing import Any
 
@@ -17,7 +18,11 @@ from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
 from nbt_tools.msgdefs import message_definition
 
-__all__ = ["to_plain", "encode", "decode"]
+__all__ = ["to_plain", "encode", "decode", "encode_tf_message", "TF_MESSAGE"]
+
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+_ENCAPSULATION_LE = b"\x00\x01\x00\x00"
+"""CDR little-endian encapsulation header."""
 
 
 def to_plain(value: Any) -> Any:
@@ -48,3 +53,33 @@ def encode(type_name: str, message: Any) -> bytes:
 def decode(type_name: str, data: bytes) -> Any:
     """Decode CDR bytes into a dynamic message object (attributes named as the fields)."""
     return _decoder(type_name)(data)
+
+
+def _align(buf: bytearray, size: int) -> None:
+    # CDR aligns relative to the end of the 4-byte encapsulation header.
+    buf.extend(b"\x00" * (-(len(buf) - 4) % size))
+
+
+def _put_string(buf: bytearray, text: str) -> None:
+    data = text.encode("utf-8") + b"\x00"
+    _align(buf, 4)
+    buf.extend(struct.pack("<I", len(data)))
+    buf.extend(data)
+
+
+def encode_tf_message(transforms: Sequence[Mapping[str, Any]]) -> bytes:
+    """CDR of a tf2_msgs/msg/TFMessage from TransformStamped mappings (as :func:`encode` takes
+    them), written directly: the recorder encodes one per joint-state message, and the generic
+    dynamic encoder costs about ten times more."""
+    buf = bytearray(_ENCAPSULATION_LE)
+    buf.extend(struct.pack("<I", len(transforms)))
+    for tf in transforms:
+        header, transform = tf["header"], tf["transform"]
+        _align(buf, 4)
+        buf.extend(struct.pack("<iI", header["stamp"]["sec"], header["stamp"]["nanosec"]))
+        _put_string(buf, header["frame_id"])
+        _put_string(buf, tf["child_frame_id"])
+        _align(buf, 8)
+        t, r = transform["translation"], transform["rotation"]
+        buf.extend(struct.pack("<7d", t["x"], t["y"], t["z"], r["x"], r["y"], r["z"], r["w"]))
+    return bytes(buf)

@@ -17,9 +17,7 @@ metadata.yaml); after a SIGKILL use ``nbt bag recover PATH``.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,7 +27,7 @@ from pathlib import Path
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -39,7 +37,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from nbt_common import topics as graph
+from nbt_common.node_runtime import make_executor, stop_on_signals
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load, param
+from nbt_tools.cdr import TF_MESSAGE, encode_tf_message
 from nbt_tools.msgdefs import type_name_of
 from nbt_tools.qos import from_rclpy
 from nbt_tools.tf_tree import TfTree, TfTreeError, transform_stamped
@@ -50,7 +50,7 @@ __all__ = ["RecorderParams", "Recorder", "TF_TOPIC", "TF_STATIC_TOPIC", "TF_TYPE
 
 TF_TOPIC = "/tf"
 TF_STATIC_TOPIC = "/tf_static"
-TF_TYPE = "tf2_msgs/msg/TFMessage"
+TF_TYPE = TF_MESSAGE
 TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 """tf2's QoS for /tf."""
@@ -112,8 +112,8 @@ class Recorder(Node):
             self.get_logger().error(f"no /tf from this URDF: {exc}")
             return
         self._tf_tree = tree
-        self.writer.write_message(TF_STATIC_TOPIC, {"transforms": tree.static_transforms(self._now_ns())},
-                                  self._now_ns())
+        self.writer.write(TF_STATIC_TOPIC, encode_tf_message(tree.static_transforms(self._now_ns())),
+                          self._now_ns())
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if topic == graph.CLOCK.name:
@@ -135,14 +135,14 @@ class Recorder(Node):
         except TfTreeError as exc:
             self.get_logger().warning(f"joint state not turned into /tf: {exc}", throttle_duration_sec=5.0)
             return
-        self.writer.write_message(TF_TOPIC, {"transforms": transforms}, now)
+        self.writer.write(TF_TOPIC, encode_tf_message(transforms), now)
 
     def _odom_to_tf(self, msg: Odometry, now: int) -> None:
         stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         tf = transform_stamped(msg.header.frame_id or graph.ODOM_FRAME, msg.child_frame_id or graph.BASE_FRAME,
                                stamp_ns, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
-        self.writer.write_message(TF_TOPIC, {"transforms": [tf]}, now)
+        self.writer.write(TF_TOPIC, encode_tf_message([tf]), now)
 
     def drain(self, executor: Executor, quiet_s: float = _DRAIN_QUIET_S) -> None:
         """Handle what has been received until nothing new is written for ``quiet_s`` [s]."""
@@ -183,20 +183,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"recorder: unknown topic(s) {unknown}; known: {sorted(known)}", file=sys.stderr)
             return 2
         selected = tuple(known[t] for t in args.topics)
-    rclpy.init(args=["prog", *args_all], signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    context = Context()
+    rclpy.init(args=["prog", *args_all], context=context, signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
     node = None
+    executor = make_executor(context)
     try:
         try:
-            node = Recorder(args.output, params, selected)
+            node = Recorder(args.output, params, selected, context=context)
         except (BagError, OSError) as exc:
             print(f"recorder: cannot record: {exc}", file=sys.stderr)
             return 1
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
+        while not stop and context.ok():
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
         node.drain(executor)
     except ExternalShutdownException:
@@ -205,7 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if node is not None:
             node.close()
             node.destroy_node()
-        rclpy.try_shutdown()
+        executor.shutdown()
+        context.try_shutdown()
     return 0
 
 

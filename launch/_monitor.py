@@ -43,6 +43,10 @@ class Monitor(Node):
         self.wall_start: float | None = None
         self.wall_last = 0.0
         self.positions: list[np.ndarray] = []
+        """Ground-truth base positions of the current run [m]."""
+        self.previous_runs: list[list[np.ndarray]] = []
+        """Positions of earlier runs (a respawn restarts the simulation)."""
+        self._offset_ns = 0
         self.max_roll = self.max_pitch = 0.0
         self.falls = 0
         self._fallen = False
@@ -57,18 +61,30 @@ class Monitor(Node):
             qos = QoSProfile(depth=MONITOR_DEPTH, reliability=topic.qos.reliability, durability=topic.qos.durability)
             self.create_subscription(topic.type, topic.name, callback, qos)
 
+    def new_run(self) -> None:
+        """The graph restarts from t = 0: later stamps count after the time run so far."""
+        self._offset_ns = self.sim_ns + round(self.t_s * 1e9)
+        if self.positions:
+            self.previous_runs.append(self.positions)
+        self.positions, self._fallen = [], False
+
+    def _time_ns(self, msg) -> int:
+        """Time of a stamped message on the monitor's time line (runs one after the other)."""
+        return self._offset_ns + messages.stamp_to_ns(msg.header.stamp)
+
     def _on_joints(self, msg) -> None:
-        if messages.stamp_to_ns(msg.header.stamp) > self.until_ns:
+        stamp = self._time_ns(msg)
+        if stamp > self.until_ns:
             return
         now = time.monotonic()
         if self.wall_start is None:
             self.wall_start = now
         self.wall_last = now
-        self.sim_ns = max(self.sim_ns, messages.stamp_to_ns(msg.header.stamp))
+        self.sim_ns = max(self.sim_ns, stamp)
         self.ticks += 1
 
     def _on_odom(self, msg) -> None:
-        if messages.stamp_to_ns(msg.header.stamp) > self.until_ns:
+        if self._time_ns(msg) > self.until_ns:
             return
         p = msg.pose.pose.position
         o = msg.pose.pose.orientation
@@ -76,7 +92,7 @@ class Monitor(Node):
         self.positions.append(pos)
         roll, pitch, _ = messages.body_angle_from_quaternion(o.x, o.y, o.z, o.w)
         self.max_roll, self.max_pitch = max(self.max_roll, abs(roll)), max(self.max_pitch, abs(pitch))
-        fallen = (pos[2] < FALL_HEIGHT_FRACTION * self.positions[0][2]
+        fallen = (pos[2] < FALL_HEIGHT_FRACTION * self.positions[0][2]  # this run's start height
                   or abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD)
         if fallen and not self._fallen:
             self.falls += 1
@@ -90,7 +106,7 @@ class Monitor(Node):
         self.states.append(msg.data)
 
     def _on_command(self, msg) -> None:
-        if messages.stamp_to_ns(msg.header.stamp) > self.until_ns:
+        if self._time_ns(msg) > self.until_ns:
             return
         self.commands += 1
         try:
@@ -103,7 +119,8 @@ class Monitor(Node):
 
     def complete(self) -> bool:
         """Every tick's odometry (if the driver has ground truth), F_D and command received."""
-        odom_ok = not self.positions or len(self.positions) >= self.ticks
+        received = len(self.positions) + sum(map(len, self.previous_runs))
+        odom_ok = received == 0 or received >= self.ticks
         return odom_ok and len(self.f_d) >= self.ticks and self.commands >= self.ticks
 
     def phase_durations_s(self) -> list[float]:
@@ -128,11 +145,13 @@ class Monitor(Node):
             "phase_median_s": float(np.median(phases)) if phases else None,
             "phase_max_rel_dev": (float(max(abs(p / np.median(phases) - 1) for p in phases)) if phases else None),
             "f_d_messages": len(self.f_d), "joint_commands": self.commands, "joint_command_violations": self.command_violations,
-            "states_seen": "".join(dict.fromkeys(self.states)), "final_base_position": None,
+            "states_seen": "".join(dict.fromkeys(self.states)), "final_base_position": None, "runs": 1,
         }
-        if self.positions:
-            p0, p1 = self.positions[0], self.positions[-1]
-            out.update(distance_m=float(np.linalg.norm((p1 - p0)[:2])), lateral_drift_m=float(abs(p1[1] - p0[1])),
-                       mean_speed_mps=float((p1[0] - p0[0]) / sim_s) if sim_s > 0 else None,
-                       final_base_position=[float(v) for v in p1])
+        runs = [r for r in (*self.previous_runs, self.positions) if r]
+        if runs:
+            moves = np.array([r[-1] - r[0] for r in runs])  # displacement of each run
+            out.update(distance_m=float(np.linalg.norm(moves[:, :2], axis=1).sum()),
+                       lateral_drift_m=float(np.abs(moves[:, 1]).sum()),
+                       mean_speed_mps=float(moves[:, 0].sum() / sim_s) if sim_s > 0 else None,
+                       final_base_position=[float(v) for v in runs[-1][-1]], runs=len(runs))
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}

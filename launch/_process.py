@@ -4,6 +4,10 @@ Every node runs as its own OS process (``python -m MODULE ...``) in its own sess
 Ctrl-C on the terminal reaches the launcher only and the launcher stops the nodes in order.
 Each line a node prints (stdout and stderr) is copied to the launcher's stderr as
 ``[name] line``; the launcher's stdout stays free for its JSON summary.
+
+A respawn (see launch/walk.py) restarts the whole group, not only the node that died: the
+lockstep protocol pairs unstamped signals by arrival order (docs/interfaces.md), and a lone
+restarted node would pair its peers' transient_local history with their live messages.
 """
 
 from __future__ import annotations
@@ -34,13 +38,12 @@ class NodeProcess:
 
 
 class ProcessGroup:
-    """Start node processes; report (and optionally respawn) the ones that die; stop them all."""
+    """Start node processes; report the ones that die; stop them all."""
 
     def __init__(self, nodes: Sequence[NodeProcess], *, env: dict[str, str] | None = None,
-                 respawn: bool = False, log: TextIO = sys.stderr) -> None:
+                 log: TextIO = sys.stderr) -> None:
         self.nodes = list(nodes)
         self.env = dict(os.environ if env is None else env)
-        self.respawn = respawn
         self.log = log
         self._lock = threading.Lock()
         self._stopping = False
@@ -60,15 +63,16 @@ class ProcessGroup:
             stdin=subprocess.DEVNULL, text=True, bufsize=1, start_new_session=True,
         )
         threading.Thread(target=self._pump, args=(node, node.popen.stdout), daemon=True).start()
+        self._print(f"[launch] started {node.name} (pid {node.popen.pid})\n")
 
     def start(self, names: Sequence[str] | None = None) -> None:
-        """Start the named nodes (all when None)."""
-        for node in self.nodes:
-            if names is None or node.name in names:
-                self._start(node)
+        """Start the named nodes in the given order (all, in their order, when None)."""
+        by_name = {n.name: n for n in self.nodes}
+        for name in (names if names is not None else list(by_name)):
+            self._start(by_name[name])
 
     def poll(self) -> list[NodeProcess]:
-        """Nodes that died since the last poll (restarted when ``respawn``)."""
+        """Nodes that died since the last poll."""
         died = []
         for node in self.nodes:
             if node.popen is None or self._stopping:
@@ -78,20 +82,13 @@ class ProcessGroup:
                 continue
             node.deaths.append(code)
             died.append(node)
+            node.popen = None
             self._print(f"[launch] node {node.name} died with exit code {code}\n")
-            if self.respawn:
-                node.respawns += 1
-                self._print(f"[launch] respawning {node.name} ({node.respawns})\n")
-                self._start(node)
-            else:
-                node.popen = None
         return died
 
-    def stop(self, timeout_s: float = 5.0) -> dict[str, int | None]:
-        """SIGINT every running node, SIGKILL those still running after ``timeout_s``;
-        returns each node's final exit code (None if it was not running)."""
-        self._stopping = True
-        running = [n for n in self.nodes if n.popen is not None and n.popen.poll() is None]
+    def interrupt(self, nodes: Sequence[NodeProcess] | None = None, timeout_s: float = 5.0) -> None:
+        """SIGINT ``nodes`` (all when None), SIGKILL those still running after ``timeout_s``."""
+        running = [n for n in (self.nodes if nodes is None else nodes) if n.popen is not None and n.popen.poll() is None]
         for node in running:
             node.popen.send_signal(signal.SIGINT)
         deadline = time.monotonic() + timeout_s
@@ -102,4 +99,10 @@ class ProcessGroup:
                 self._print(f"[launch] {node.name} ignored SIGINT for {timeout_s} s: SIGKILL\n")
                 node.popen.kill()
                 node.popen.wait()
+
+    def stop(self, timeout_s: float = 5.0) -> dict[str, int | None]:
+        """SIGINT every running node, SIGKILL those still running after ``timeout_s``;
+        returns each node's final exit code (None if it was not running)."""
+        self._stopping = True
+        self.interrupt(None, timeout_s)
         return {n.name: (None if n.popen is None else n.popen.returncode) for n in self.nodes}

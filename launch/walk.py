@@ -67,7 +67,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--composed", action="store_true",
                    help="every node in one process on one executor (launch/_composed.py)")
     p.add_argument("--keep-going", action="store_true", help="a dead node is reported, the rest keeps running")
-    p.add_argument("--respawn", action="store_true", help="restart a node that dies")
+    p.add_argument("--respawn", action="store_true",
+                   help="when a node dies, restart the graph (a new simulation; the walk resumes through state A)")
     p.add_argument("--wall-timeout", type=float, default=None,
                    help="give up after this many wall seconds (default 60 + 20 x duration)")
     p.add_argument("--trajectory-out", type=Path, default=None, metavar="FILE.npy",
@@ -123,29 +124,45 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="nbt_walk_") as tmp:
         override_file = Path(tmp) / "overrides.yaml"
         override_file.write_text(yaml.safe_dump(overrides(args)))
-        group = ProcessGroup(node_processes(args, override_file), respawn=args.respawn)
+        group = ProcessGroup(node_processes(args, override_file))
         context = Context()
         rclpy.init(context=context)
         monitor = Monitor(context, t_s, args.duration)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
-        # Control nodes first; the driver (which owns time) once the monitor sees the graph's
-        # outputs, so that the monitor misses no tick (transient_local covers the rest).
-        driver = None if args.composed else group.nodes[-len(CONTROL_NODES) - 1].name
-        group.start([n.name for n in group.nodes if n.name != driver])
         started = time.monotonic()
-        while driver and not stop and time.monotonic() - started < wall_timeout and not all(
-                monitor.count_publishers(t.name) for t in (topics.F_D, topics.JOINT_COMMANDS, topics.P_T)):
-            executor.spin_once(timeout_sec=0.05)
-        if driver:
-            group.start([driver])
+
+        def start_graph() -> None:
+            """Control nodes first; the driver (which owns time) once the monitor sees the graph's
+            outputs, so that the monitor misses no tick (transient_local covers the rest)."""
+            driver = None if args.composed else group.nodes[-len(CONTROL_NODES) - 1].name
+            group.start([n.name for n in group.nodes if n.name not in (driver, "recorder")])
+            while driver and not stop and time.monotonic() - started < wall_timeout and not all(
+                    monitor.count_publishers(t.name) for t in (topics.F_D, topics.JOINT_COMMANDS, topics.P_T)):
+                executor.spin_once(timeout_sec=0.05)
+            if driver:
+                group.start([driver])
+
+        if args.record is not None:
+            group.start(["recorder"])
+        start_graph()
         timed_out = False
         died: list[str] = []
         try:
             while not stop and monitor.sim_ns < args.duration * 1e9:
                 executor.spin_once(timeout_sec=0.05)
-                died += [n.name for n in group.poll()]
-                if died and not (args.keep_going or args.respawn):
+                dead = group.poll()
+                died += [n.name for n in dead]
+                if dead and args.respawn:
+                    # the whole graph restarts (see launch/_process.py); the simulation starts over
+                    print(f"[launch] respawn after {', '.join(n.name for n in dead)} died: restarting the graph",
+                          file=sys.stderr)
+                    for node in dead:
+                        node.respawns += 1
+                    group.interrupt([n for n in group.nodes if n.name != "recorder"])
+                    monitor.new_run()
+                    start_graph()
+                elif dead and not args.keep_going:
                     break
                 if time.monotonic() - started > wall_timeout:
                     print(f"[launch] wall timeout after {wall_timeout:.0f} s", file=sys.stderr)
@@ -165,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     summary.update(nodes_died=sorted(set(died)), nodes_failed_at_stop=failed_at_stop, timed_out=timed_out,
                    respawns={n.name: n.respawns for n in group.nodes if n.respawns})
     if args.trajectory_out is not None:
-        np.save(args.trajectory_out, np.array(monitor.positions).reshape(-1, 3))
+        np.save(args.trajectory_out, np.array([p for run in (*monitor.previous_runs, monitor.positions) for p in run]).reshape(-1, 3))
     print(json.dumps(summary), flush=True)
     return 1 if died or failed_at_stop or timed_out else 0
 

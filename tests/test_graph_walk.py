@@ -103,3 +103,26 @@ def test_a_dead_node_stops_the_run_with_exit_1() -> None:
     assert code == 1 and s["nodes_died"] == ["nbt_common"] and s["ticks"] == 0
     assert "[launch] node nbt_common died with exit code 1" in err
     assert s["nodes_failed_at_stop"] == []  # every other node stopped cleanly on SIGINT
+
+
+def test_respawn_restarts_the_graph_and_the_walk_resumes_through_state_a() -> None:
+    """SIGKILL the steering node once the walk runs; --respawn restarts the graph."""
+    proc = subprocess.Popen([sys.executable, str(WALK), "--duration", "4", "--respawn",
+                             "--driver", "nbt_sim_bridge.mock_driver"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env())
+    assert proc.stderr is not None and proc.stdout is not None
+    pid, killed, log = None, False, []
+    for line in proc.stderr:  # synchronise on the launcher's and the supervisor's log lines
+        log.append(line)
+        if "[launch] started steering (pid " in line:
+            pid = int(line.rsplit("pid ", 1)[1].rstrip(")\n"))
+        if not killed and "state A -> B" in line:
+            os.kill(pid, 9)
+            killed = True
+    summary = json.loads(proc.stdout.read().strip().splitlines()[-1])
+    proc.wait(timeout=60)
+    text = "".join(log)
+    assert proc.returncode == 1  # a node died
+    assert summary["nodes_died"] == ["steering"] and summary["respawns"] == {"steering": 1}
+    assert text.count("state - -> A") == 2 and text.count("state A -> B") == 2  # resumed through A
+    assert summary["sim_s"] == 4.0 and summary["joint_command_violations"] == 0

@@ -85,6 +85,8 @@ class SupervisorNode(Node):
         self._pub[topics.THETA_D.name].publish(messages.encode_vector3(out.theta_d, "theta_D"))
         if out.state != self._state:
             assert out.state in STATES
+            if out.state in "AF" or self._state in (None, "A", "F"):  # not the B-E walk cycle
+                self.get_logger().info(f"state {self._state or '-'} -> {out.state} at t = {tick.stamp_ns / 1e9:.2f} s")
             self._state = out.state
             self._pub[topics.SUPERVISOR_STATE.name].publish(messages.encode_string(out.state))
 

@@ -20,7 +20,6 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -29,7 +28,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from nbt_common import LEGS, messages, topics  # noqa: E402
 from nbt_model.dynamics import RobotDynamics  # noqa: E402

@@ -29,7 +29,7 @@ from std_msgs.msg import Float64, Header, String, UInt8
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from nbt_common import LEGS
-from nbt_common.topics import BASE_FRAME, IMU_FRAME, ODOM_FRAME, foot_frame, shoulder_frame
+from nbt_common.topics import BASE_FRAME, IMU_FRAME, ODOM_FRAME, foot_frame
 from nbt_model.frames import rep_to_thesis, thesis_to_rep
 
 __all__ = [

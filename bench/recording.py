@@ -6,7 +6,8 @@ recorder's overhead on the lockstep real-time factor of the real graph.
   ``--sim-s`` simulated seconds; CDR encoding and bag writing timed separately.
 - replay: ``nbt bag replay`` core at an unlimited rate, no subscriber, isolated domain.
 - graph: ``launch/walk.py --duration D`` in lockstep, without and with ``--record``; overhead =
-  1 - rtf(recorded) / rtf(unrecorded). Skipped with ``--no-graph``.
+  1 - rtf(recorded) / rtf(unrecorded), and the extra CPU time of all the run's processes (less
+  sensitive to the machine's load than the RTF). Skipped with ``--no-graph``.
 
 Reproduce: ``.venv/bin/python bench/recording.py`` (about 2 min here). Last line: JSON.
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -82,15 +84,22 @@ def replay_rate(bag: Path) -> dict:
     }
 
 
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def walk(duration_s: float, record: Path | None) -> dict:
+    """Run walk.py; its JSON summary plus ``cpu_s``, the CPU time of all its processes."""
     argv = [sys.executable, str(ROOT / "launch" / "walk.py"), "--duration", str(duration_s), "--seed", "3"]
     if record is not None:
         argv += ["--record", str(record)]
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + (os.getpid() + 7) % 80), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    cpu_before = _children_cpu_s()
     proc = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=60 + 30 * duration_s)
     if proc.returncode != 0:
         raise SystemExit(f"walk.py failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return {**json.loads(proc.stdout.strip().splitlines()[-1]), "cpu_s": _children_cpu_s() - cpu_before}
 
 
 def graph(duration_s: float, repeats: int, tmp: Path) -> dict:
@@ -99,16 +108,25 @@ def graph(duration_s: float, repeats: int, tmp: Path) -> dict:
     plain, recorded = [], []
     size = 0
     for i in range(repeats):  # interleaved, so machine load affects both alike
-        plain.append(walk(duration_s, None)["rtf"])
+        plain.append(walk(duration_s, None))
         bag = tmp / f"walk{i}"
-        recorded.append(walk(duration_s, bag)["rtf"])
+        recorded.append(walk(duration_s, bag))
         size = read_info(bag).size_bytes
-    rtf_plain, rtf_rec = sorted(plain)[len(plain) // 2], sorted(recorded)[len(recorded) // 2]
+
+    def median(runs: list[dict], key: str) -> float:
+        return sorted(r[key] for r in runs)[len(runs) // 2]
+
+    rtf_plain, rtf_rec = median(plain, "rtf"), median(recorded, "rtf")
+    cpu_plain, cpu_rec = median(plain, "cpu_s"), median(recorded, "cpu_s")
     return {
         "graph_sim_s": duration_s,
         "graph_rtf_unrecorded": round(rtf_plain, 3),
         "graph_rtf_recorded": round(rtf_rec, 3),
         "recording_overhead_pct": round(100.0 * (1.0 - rtf_rec / rtf_plain), 1),
+        "graph_cpu_s_unrecorded": round(cpu_plain, 2),
+        "graph_cpu_s_recorded": round(cpu_rec, 2),
+        "recording_cpu_overhead_pct": round(100.0 * (cpu_rec / cpu_plain - 1.0), 1),
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "graph_mib_per_sim_min": round(size / MIB * 60.0 / duration_s, 3),
     }
 

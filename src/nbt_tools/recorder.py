@@ -155,8 +155,11 @@ class Recorder(Node):
                 written, last_change = now_written, time.monotonic()
 
     def close(self) -> None:
-        """Close the bag (summary and metadata.yaml)."""
-        self.writer.close()
+        """Close the bag (summary and metadata.yaml) and log what was recorded."""
+        metadata = self.writer.close()
+        self.get_logger().info(
+            f"closed {self.writer.path}: {metadata['message_count']} messages, "
+            f"{metadata['duration']['nanoseconds'] / 1e9:.2f} s; process CPU {time.process_time():.2f} s")
 
 
 def _parse(argv: Sequence[str]) -> argparse.Namespace:

@@ -141,6 +141,9 @@ class DriverNode(Node):
         self._last_valid_wall = -float("inf")
         self._latest: Command | None = None
         self._standing = False
+        self._published_at = 0.0
+        self.latencies_s: list[float] = []
+        """Wall time from publishing a tick's sensors to receiving its valid command [s]."""
 
         self._pub = {t.name: publisher(self, t) for t in (
             topics.JOINT_STATES, topics.IMU, topics.ODOM, topics.CLOCK, topics.ROBOT_DESCRIPTION,
@@ -167,6 +170,7 @@ class DriverNode(Node):
         return self.k * self._t_s_ns
 
     def _publish_tick(self) -> None:
+        self._published_at = time.perf_counter()
         r = self.plant.read()
         stamp = self.t_k_ns
         pub = self._pub
@@ -223,6 +227,7 @@ class DriverNode(Node):
             return
         if self._apply(self._decode(msg)):
             self._last_valid_ns = stamp
+            self.latencies_s.append(time.perf_counter() - self._published_at)
         self._step(stale=self._lockstep_expired())
 
     def _lockstep_expired(self) -> bool:
@@ -262,8 +267,12 @@ class DriverNode(Node):
         self._step(stale=not fresh and self.k > 0)
 
     def close(self) -> None:
+        lat = np.array(self.latencies_s[1:]) * 1e3  # without the start-up tick
+        timing = (f"tick latency p50 {np.percentile(lat, 50):.3f} ms p99 {np.percentile(lat, 99):.3f} ms"
+                  if lat.size else "no tick latency measured")
         self.get_logger().info(
             f"stopped at t = {self.t_k_ns / 1e9:.3f} s after {self.k} ticks; missed deadlines "
-            f"{self.missed_deadlines}, stale commands {self.stale_commands}, rejections {self.reject.counts}")
+            f"{self.missed_deadlines}, stale commands {self.stale_commands}, rejections {self.reject.counts}; "
+            f"{timing} (sensors published -> command received, lockstep)")
         self.plant.close()
 

@@ -7,5 +7,5 @@ mock_driver:
     startup_timeout_s: 60.0
     startup_subscribers: 1      # first tick waits for the model (walk.py adds its monitor, recorder)
     command_timeout_s: 0.1
-    stand_foot_m: [0.135, -0.02585, 0.0152]
+    stand_foot_m: [0.135, -0.02585, 0.0400]
     mass_kg: 1.3376             # Table 3.1

@@ -9,6 +9,7 @@ path_planner:
     swing_end_y_m: -0.0717    # eq. 15.1, 16.8
     stand_end_y_m: 0.0200     # eq. 15.4, 16.9
     start_y_m: -0.02585       # middle of the stride, the apex of the swing curve (eq. 15.6: -0.0146)
-    foot_lateral_m: 0.0152    # eq. 15.1
+    foot_lateral_m: 0.0400    # eq. 15.1: 0.0152; wider for roll stability in physics (docs/thesis_deviations.md)
     lift_m: 0.01              # ch. 15 (before eq. 15.6)
+    touchdown_depth_m: 0.002  # NBT: landing feet press 2 mm into the floor (load rises on time)
     timer_overrun: hold       # thesis: wrap (Fig. 15.3)

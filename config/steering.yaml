@@ -7,4 +7,6 @@ steering:
     # are all inside the working ranges (tests/test_steering.py checks with nbt_model.reach).
     p_m_opp: [0.1300, -0.0450, -0.0850,  0.1300, -0.0450, 0.0850,  0.1300, -0.0450, 0.0850,  0.1300, -0.0450, -0.0850]
     p_m_sid_z: [0.1030, -0.1030, 0.1030, -0.1030]   # eq. 16.13
+    heading_gain: 0.05        # m/rad, NBT heading hold (not in the thesis)
+    heading_max_offset: 0.01  # m
     theta_level: 0.01

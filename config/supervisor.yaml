@@ -3,13 +3,13 @@ supervisor:
   ros__parameters:
     t_s: 0.01                 # 100 Hz control; same in every control node
     walk: true
-    v_d: 0.15283              # 0.0917 m / 0.6 s (eq. 15.7, eq. 18.1 corrected)
+    v_d: 0.2                  # NBT default (t_dP = 0.0917 m / 0.2 m/s = 0.46 s); thesis 0.1467 (eq. 15.7)
     touchdown_rule: position_or_load   # ch. 20: the load spike decides when noise hides the position
     e_d_resolution: 0.0061    # eq. 17.1
     e_d_leg_length: 0.1632    # eq. 17.1, l1 + l2 + l3 of config/nbt_description.yaml
     load_threshold: 1.0       # N; a quarter of the weight is 3.3 N
     # theta_D by eq. 16.10-16.11 for NBT's gait: LF at NBT's P_M,opp (config/steering.yaml),
-    # RF and LR at NBT's stand end (config/path_planner.yaml: x 0.135, y 0.02, |z| 0.0152)
+    # RF and LR at NBT's stand end (config/path_planner.yaml: x 0.135, y 0.02, |z| 0.04)
     theta_d_moved_foot: [0.1300, -0.0450, -0.0850]
-    theta_d_support_front: [0.1350, 0.0200, -0.0152]
-    theta_d_support_rear: [0.1350, 0.0200, 0.0152]
+    theta_d_support_front: [0.1350, 0.0200, -0.0400]
+    theta_d_support_rear: [0.1350, 0.0200, 0.0400]

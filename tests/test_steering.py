@@ -209,3 +209,23 @@ def test_nbt_maximum_positions_are_reachable() -> None:
     opp, sid = Steering(NBT).max_positions(theta_d[0])
     for leg, p in zip(LEGS * 2, np.vstack([opp, sid])):
         assert reach(leg, p).reachable, (leg, p)
+
+
+@pytest.mark.parametrize("yaw", [0.05, -0.05, 0.5, -0.5])
+def test_heading_hold_lengthens_the_stride_on_the_side_that_turns_back(yaw: float) -> None:
+    """NBT heading hold: a left turn (yaw > 0) sends the left swing foot forward (-y in {xx0})
+    and the right one backward, saturated at heading_max_offset; the thesis config has none."""
+    nbt = NBT
+    p_p = mirrored(SWING_END)
+    level = Steering(nbt).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.zeros(3), theta_d=theta_d_vec(), f_d=2)
+    turned = Steering(nbt).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]),
+                                theta_d=theta_d_vec(), f_d=2)
+    offset = min(abs(yaw) * nbt.heading_gain, nbt.heading_max_offset) * math.copysign(1.0, yaw)
+    delta = turned.p_b - level.p_b
+    lf, rr = LEGS.index("lf"), LEGS.index("rr")
+    assert delta[lf] == pytest.approx([0.0, -offset, 0.0], abs=1e-15)
+    assert delta[rr] == pytest.approx([0.0, offset, 0.0], abs=1e-15)
+    assert np.all(delta[[LEGS.index("rf"), LEGS.index("lr")]] == 0.0)  # stance legs untouched
+    thesis = Steering(THESIS).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]),
+                                   theta_d=theta_d_vec(), f_d=2)
+    assert np.array_equal(thesis.p_b, level.p_b)

@@ -19,6 +19,7 @@ from nbt_sim_thesis.engine import load_config, simulate
 ROOT = Path(__file__).resolve().parents[1]
 THESIS_SENSOR = load(SensorModelParams, "sensor_model", CONFIG_DIR / "thesis" / "sensor_model.yaml")
 FIG_18_2 = 0.13  # rad, theta_N,m,x at 0.6 s (sec. 18.1)
+SYSTEM_TEST_V_D = 0.0917 / 0.6  # m/s: the ch. 18 system test walks t_dP = 0.6 s (eq. 15.7, 18.1)
 
 
 def stand_end_feet() -> np.ndarray:
@@ -65,7 +66,9 @@ def test_real_geometry_falls_in_the_first_period() -> None:
     The 0.11 m pendulum (time constant sqrt(r/g) = 0.11 s) tips past theta_D within 0.3 s and
     lies on the floor at 0.6 s: Fig. 18.2's 0.13 rad needs the CM within about 1 mm of the line.
     """
-    result = simulate(load_config("nbt", t_s=0.1), duration=2.0)
+    cfg = load_config("nbt", t_s=0.1)
+    cfg = dataclasses.replace(cfg, supervisor=dataclasses.replace(cfg.supervisor, v_d=SYSTEM_TEST_V_D))
+    result = simulate(cfg, duration=2.0)
     s = result.summary
     assert s["fell"] and s["lying_on_floor"]
     assert s["first_outside_theta_d_s"] == pytest.approx(0.3)
@@ -73,8 +76,10 @@ def test_real_geometry_falls_in_the_first_period() -> None:
 
 
 def stand(name: str, **supervisor: object) -> object:
-    """``name`` at t_s = 0.1 s with the body held level (the phase logic without the balance)."""
+    """``name`` at t_s = 0.1 s and the system test's V_D, with the body held level (the phase
+    logic without the balance)."""
     cfg = load_config(name, t_s=0.1)
+    supervisor = {"v_d": SYSTEM_TEST_V_D, **supervisor}
     return dataclasses.replace(
         cfg,
         plant=dataclasses.replace(cfg.plant, body="fixed"),

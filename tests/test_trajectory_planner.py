@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from nbt_common.params import CONFIG_DIR, load
 from nbt_planning import swing
 from nbt_planning.errors import PlanningInputError
+
 from nbt_planning.trajectory_planner import TrajectoryPlanner, TrajectoryPlannerParams
 
 THESIS = CONFIG_DIR / "thesis" / "trajectory_planner.yaml"
@@ -280,7 +281,11 @@ def test_every_nbt_setpoint_of_a_walk_is_reachable() -> None:
     points = walk_setpoints(CONFIG_DIR / "path_planner.yaml", NBT)
     assert len(points) == 6 * 60
     lift = points[:, :, 0].max(axis=0) - points[:, :, 0].min(axis=0)
-    np.testing.assert_allclose(lift, 0.01, atol=1e-12)  # the swing curve's full lift was visited
+    from nbt_planning.path_planner import PathPlannerParams
+
+    nbt_path = load(PathPlannerParams, "path_planner", CONFIG_DIR / "path_planner.yaml")
+    # the swing curve's full lift was visited, from the pressed touchdown point to the apex
+    np.testing.assert_allclose(lift, nbt_path.lift_m + nbt_path.touchdown_depth_m, atol=1e-12)
     missed = [(leg, p) for i, leg in enumerate(LEGS) for p in points[:, i] if not reach(leg, p).reachable]
     assert missed == []
 

@@ -12,4 +12,5 @@ path_planner:
     start_y_m: -0.0146        # eq. 15.6
     foot_lateral_m: 0.0152    # eq. 15.1
     lift_m: 0.01              # ch. 15 (before eq. 15.6)
+    touchdown_depth_m: 0.0    # the thesis lands the foot exactly on the floor
     timer_overrun: wrap       # Fig. 15.3: counts 0..t_dP and starts from 0 again

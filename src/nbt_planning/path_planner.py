@@ -64,10 +64,14 @@ class PathPlannerParams:
                                  ref="eq. 15.4, 16.9")
     start_y_m: float = param(-0.02585, "y of the stand pose and of the start-walk targets", unit="m", min=-0.16,
                              max=0.16, ref="eq. 15.6")
-    foot_lateral_m: float = param(0.0152, "|z| of every target; + for the left legs, - for the right", unit="m",
+    foot_lateral_m: float = param(0.0400, "|z| of every target; + for the left legs, - for the right", unit="m",
                                   min=0.0, max=0.16, ref="eq. 15.1")
     lift_m: float = param(0.01, "foot lift h at the middle of the swing curve; LP2's start-walk lift", unit="m",
                           min=0.0, max=0.05, ref="ch. 15, eq. 15.6")
+    touchdown_depth_m: float = param(0.002, "NBT: the swing-end target lies this far below the stance height, so "
+                                     "the landing foot presses on the floor and its load rises on time (the "
+                                     "servos lag a set-point that stops exactly on the floor); 0 = thesis",
+                                     unit="m", min=0.0, max=0.01, ref="NBT, ch. 17 touchdown")
     timer_overrun: str = param("hold", "timer after t_dP: 'wrap' starts a new period (thesis, Fig. 15.3), "
                                "'hold' stays at t_dP until F_D changes", choices=("wrap", "hold"), ref="Fig. 15.3")
 
@@ -107,8 +111,9 @@ def targets(params: PathPlannerParams) -> dict[int, np.ndarray]:
     """P_P (4, 3) for every F_D (Table 15.1 and eq. 15.6, plus the stand pose for F_D = 0)."""
     x, h, z = params.foot_height_m, params.lift_m, params.foot_lateral_m * LEFT_SIGN
 
-    def feet(y: np.ndarray, lifted: np.ndarray) -> np.ndarray:
-        return np.column_stack([x - h * lifted, y, z])
+    def feet(y: np.ndarray, lifted: np.ndarray, pressed: np.ndarray | None = None) -> np.ndarray:
+        down = 0.0 if pressed is None else params.touchdown_depth_m * pressed
+        return np.column_stack([x - h * lifted + down, y, z])
 
     y0 = np.full(len(LEGS), params.start_y_m)
     lp2_swings = np.where(LP2_MASK, params.swing_end_y_m, params.stand_end_y_m)
@@ -117,8 +122,8 @@ def targets(params: PathPlannerParams) -> dict[int, np.ndarray]:
     return {
         F_D_STAND: feet(y0, none),
         F_D_START_WALK: feet(y0, LP2_MASK.astype(float)),
-        F_D_LP2_SWINGS: feet(lp2_swings, none),
-        F_D_LP1_SWINGS: feet(lp1_swings, none),
+        F_D_LP2_SWINGS: feet(lp2_swings, none, LP2_MASK.astype(float)),
+        F_D_LP1_SWINGS: feet(lp1_swings, none, LP1_MASK.astype(float)),
     }
 
 

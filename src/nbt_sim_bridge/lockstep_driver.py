@@ -61,7 +61,7 @@ class DriverParams:
     command_timeout_s: float = param(0.1, "watchdog: without a valid command this long (sim time in lockstep, "
                                      "wall time in realtime) hold the stand pose", unit="s", min=0.0, max=60.0)
     stand_foot_m: tuple[float, ...] = param(
-        [0.135, -0.02585, 0.0152], "stand pose foot point x, y, |z| in {xx0} (+z left legs, -z right legs); "
+        [0.135, -0.02585, 0.0400], "stand pose foot point x, y, |z| in {xx0} (+z left legs, -z right legs); "
         "equals the path planner's F_D = 0 targets", unit="m", length=3, min=-0.2, max=0.2, ref="eq. 15.6")
 
 

@@ -14,6 +14,11 @@ of {1} (x forward, y left, z up, right-handed: theta_x > 0 lowers the right side
   once the body is level again after a stop; 0 otherwise.
 - ``theta_D`` from the foot geometry at the phase shift (eq. 16.10-16.11):
   :func:`theta_d_from_geometry`.
+- NBT addition, heading hold: the thesis walks a straight line along x of {0} (ch. 9) but has
+  no yaw feedback; a real (and simulated) trot turns slowly. Each swinging foot's target moves
+  ``heading_gain * theta_N,m,z`` forward on the left and backward on the right (or the reverse),
+  so the next stance sweeps a longer stride on the side that turns the body back to
+  theta_N,r,z = 0 (docs/thesis_deviations.md).
 """
 
 from __future__ import annotations
@@ -92,6 +97,24 @@ class SteeringParams:
         min=-0.2,
         max=0.2,
         ref="eq. 16.13",
+    )
+    heading_gain: float = param(
+        0.05,
+        "NBT heading hold: swing-end y offset per rad of yaw theta_N,m,z (left feet forward and "
+        "right feet back for a left turn); 0 is the thesis' controller",
+        unit="m/rad",
+        min=0.0,
+        max=0.5,
+        ref="NBT, not in the thesis (ch. 9: {0} follows a straight line)",
+    )
+    heading_max_offset: float = param(
+        0.01,
+        "saturation of the heading-hold offset (keeps the corrected targets inside the legs' "
+        "reach after a large turn, e.g. a push)",
+        unit="m",
+        min=0.0,
+        max=0.05,
+        ref="NBT",
     )
     theta_level: float = param(
         0.01,
@@ -261,10 +284,14 @@ class Steering:
         falling_left = r_b > 0.0  # theta_x < 0: the left side goes down
         p_m_opp, p_m_sid = self.max_positions(theta_d[0])
         p_b = p_p.copy()
+        heading_offset = float(np.clip(self.params.heading_gain * theta_nm[2],
+                                       -self.params.heading_max_offset, self.params.heading_max_offset))
         for leg in swing_legs(f_d):
             i = LEGS.index(leg)
             p_m = p_m_sid[i] if _left(leg) == falling_left else p_m_opp[i]
             p_b[i] = p_p[i] + (p_m - p_p[i]) * ratio  # eq. 16.3-16.4
+            # Heading hold: y of {xx0} points backward, so a left foot lands further forward.
+            p_b[i, 1] += -heading_offset if _left(leg) else heading_offset
 
         exceeded = bool(np.any(np.abs(theta_nm[:2]) > theta_d[:2]))
         level = bool(np.all(np.abs(theta_nm[:2]) <= self.params.theta_level))

@@ -62,11 +62,13 @@ class TfTree:
             root = ET.fromstring(urdf_xml)
         except ET.ParseError as exc:
             raise TfTreeError(f"URDF is not valid XML: {exc}") from None
-        self.joints = tuple(
-            UrdfJoint(j.get("name", ""), j.get("type", ""), j.find("parent").get("link", ""),  # type: ignore[union-attr]
-                      j.find("child").get("link", ""))  # type: ignore[union-attr]
-            for j in root.iter("joint") if j.find("parent") is not None and j.find("child") is not None
-        )
+        joints = []
+        for element in root.iter("joint"):
+            parent, child = element.find("parent"), element.find("child")
+            if parent is not None and child is not None:
+                joints.append(UrdfJoint(element.get("name", ""), element.get("type", ""),
+                                        parent.get("link", ""), child.get("link", "")))
+        self.joints = tuple(joints)
         if not self.joints:
             raise TfTreeError("URDF has no joints")
         try:

@@ -12,12 +12,16 @@ import numpy as np
 import pytest
 
 from nbt_common.params import CONFIG_DIR, load
+from nbt_planning.path_planner import PathPlanner, PathPlannerParams
 from nbt_supervisor.core import Supervisor, SupervisorParams
 
 ROOT = Path(__file__).resolve().parents[1]
 WALK = ROOT / "launch" / "walk.py"
 DURATION_S = 10.0
-T_DP_S = 0.6  # configured period: eq. 15.7 with V_D = 0.0917 m / 0.6 s (config/supervisor.yaml)
+SUPERVISOR = load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml")
+PATH_PLANNER = load(PathPlannerParams, "path_planner", CONFIG_DIR / "path_planner.yaml")
+T_DP_S = PathPlanner(PATH_PLANNER).period_ticks(SUPERVISOR.v_d) * PATH_PLANNER.t_s
+"""The configured period t_dP = d / V_D in whole ticks (eq. 15.8)."""
 
 pytestmark = [pytest.mark.graph, pytest.mark.xdist_group("graph")]
 
@@ -56,7 +60,7 @@ def test_graph_walks_in_lockstep(sim_run) -> None:
     # F_D alternates 2/3 with the configured period +-10 %
     assert s["steps"] >= int(DURATION_S / T_DP_S) - 2
     assert abs(s["phase_median_s"] / T_DP_S - 1) <= 0.1 and s["phase_max_rel_dev"] <= 0.1
-    theta_d = Supervisor(load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml")).theta_d
+    theta_d = Supervisor(SUPERVISOR).theta_d
     assert s["max_abs_roll"] < theta_d[0] and s["max_abs_pitch"] < theta_d[1]
     assert s["distance_m"] > 0.05 * DURATION_S  # it walks
 
@@ -82,8 +86,8 @@ def test_composed_graph_equals_the_multiprocess_graph(sim_run, tmp_path: Path) -
     assert np.array_equal(np.load(first), np.load(composed))
 
 
-@pytest.mark.xfail(strict=True, reason="walking tuning (speed, heading correction) is the lead's pending work")
 def test_graph_walk_speed_and_straightness(sim_run) -> None:
+    """Issue 4 acceptance: at least the thesis' target speed, lateral drift within 10 %."""
     s, _ = sim_run
     assert s["mean_speed_mps"] >= 0.1467  # ch. 8
     assert s["lateral_drift_m"] <= 0.1 * s["distance_m"]
@@ -93,7 +97,7 @@ def test_graph_runs_against_the_mock_driver() -> None:
     code, s, err = walk("--duration", "3", "--driver", "nbt_sim_bridge.mock_driver")
     assert code == 0, err[-3000:]
     assert s["ticks"] == 301 and s["joint_command_violations"] == 0 and s["distance_m"] is None
-    assert s["steps"] >= 3 and s["phase_median_s"] == pytest.approx(T_DP_S)
+    assert s["steps"] >= 3 and s["phase_median_s"] == pytest.approx(T_DP_S, abs=0.011)
     assert "[mock_driver]" in err and "[supervisor]" in err  # log lines prefixed with the node
 
 

@@ -54,7 +54,7 @@ class PathPlannerParams:
                        ref="ch. 18")
     t_dp_initial_s: float = param(0.6, "period time t_dP while no walk velocity V_D is commanded (V_D = 0); "
                                   "a whole number of ticks t_s", unit="s", min=1e-3, max=10.0, ref="eq. 15.7")
-    t_dp_min_s: float = param(0.3, "shortest period t_dP accepted from V_D; a faster V_D is rejected", unit="s",
+    t_dp_min_s: float = param(0.2, "shortest period t_dP accepted from V_D; a faster V_D is rejected", unit="s",
                               min=1e-3, max=10.0)
     foot_height_m: float = param(0.135, "x of every target: foot below the shoulder while walking", unit="m",
                                  min=0.05, max=0.1632, ref="eq. 16.8, 16.9")

@@ -1,0 +1,67 @@
+#!/usr/bin/env python3
+"""How fast the NBT walks in PyBullet: V_D from 0.10 to 0.40 m/s, 60 s each (issue 4).
+
+    .venv/bin/python bench/speed_sweep.py [--duration 60] [--v-d 0.10 0.15 ...]
+
+Each run is the real multi-process graph in lockstep (launch/walk.py). A run is stable when the
+robot did not fall, its |roll| and |pitch| stayed inside theta_D, every joint command was valid
+and it drifted sideways at most 10 % of the distance walked. Prints a table and, last, a JSON
+object with the runs and `fastest_stable_mps` (the highest achieved mean speed of a stable run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from _runs import walk
+from nbt_common.params import CONFIG_DIR, load
+from nbt_supervisor.core import Supervisor, SupervisorParams
+
+LATERAL_DRIFT_MAX = 0.10
+"""Sideways drift allowed per metre walked (issue 4 acceptance)."""
+
+
+def stable(summary: dict, theta_d: np.ndarray) -> bool:
+    """The stability verdict of one run (see the module docstring)."""
+    return (
+        summary.get("falls", 1) == 0
+        and summary["max_abs_roll"] < theta_d[0]
+        and summary["max_abs_pitch"] < theta_d[1]
+        and summary["joint_command_violations"] == 0
+        and summary["distance_m"] > 0.0
+        and summary["lateral_drift_m"] <= LATERAL_DRIFT_MAX * summary["distance_m"]
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run")
+    p.add_argument("--v-d", type=float, nargs="+", default=[0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40])
+    args = p.parse_args(argv)
+    theta_d = Supervisor(load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml")).theta_d
+    rows = []
+    print(f"{'V_D [m/s]':>10} {'achieved':>9} {'drift':>7} {'|roll|':>7} {'|pitch|':>8} {'period':>7} {'fell':>5} {'stable':>7}")
+    for v_d in args.v_d:
+        summary, _, code = walk(args.duration, "--v-d", f"{v_d}", check=False)
+        ok = code == 0 and bool(summary) and stable(summary, theta_d)
+        row = {"v_d": v_d, "exit_code": code, "stable": ok, **{k: summary.get(k) for k in (
+            "mean_speed_mps", "lateral_drift_m", "distance_m", "max_abs_roll", "max_abs_pitch",
+            "phase_median_s", "phase_max_rel_dev", "falls", "rtf")}}
+        rows.append(row)
+        fmt = lambda key, spec: format(row[key], spec) if row[key] is not None else "-"  # noqa: E731
+        print(f"{v_d:10.2f} {fmt('mean_speed_mps', '9.3f')} {fmt('lateral_drift_m', '7.3f')} "
+              f"{fmt('max_abs_roll', '7.3f')} {fmt('max_abs_pitch', '8.3f')} {fmt('phase_median_s', '7.2f')} "
+              f"{str(bool(row['falls'])):>5} {str(ok):>7}", flush=True)
+    fastest = max((r["mean_speed_mps"] for r in rows if r["stable"]), default=None)
+    print(f"reproduce: .venv/bin/python bench/speed_sweep.py --duration {args.duration:g}")
+    print(json.dumps({"duration_s": args.duration, "theta_d": theta_d.tolist(), "runs": rows,
+                      "fastest_stable_mps": fastest}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

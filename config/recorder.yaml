@@ -4,4 +4,5 @@ recorder:
     compression: zstd
     flush_interval_s: 1.0
     queue_depth: 1000
+    niceness: 0
     urdf_path: urdf/nbt.urdf

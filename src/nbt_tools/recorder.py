@@ -17,6 +17,7 @@ metadata.yaml); after a SIGKILL use ``nbt bag recover PATH``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -73,6 +74,9 @@ class RecorderParams:
                                     unit="s", min=0.01, max=60.0)
     queue_depth: int = param(1000, "subscription queue depth per topic (messages buffered while the recorder "
                              "lags; reliability and durability follow the publisher)", min=1, max=100000)
+    niceness: int = param(0, "scheduling niceness added to the recorder process; above 0 it yields the CPU to "
+                          "the control loop, but once it lags more than the publishers' history (TICK_DEPTH "
+                          "ticks) messages are lost", min=0, max=19)
     urdf_path: str = param("urdf/nbt.urdf", "URDF for /tf and /tf_static, relative to the repository root; "
                            "empty: the URDF received on /robot_description")
 
@@ -186,6 +190,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"recorder: unknown topic(s) {unknown}; known: {sorted(known)}", file=sys.stderr)
             return 2
         selected = tuple(known[t] for t in args.topics)
+    if params.niceness:
+        os.nice(params.niceness)
     context = Context()
     rclpy.init(args=["prog", *args_all], context=context, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()

@@ -8,6 +8,7 @@ sensor_model:
 thesis_sim:
   ros__parameters:
     pendulum_joints: commanded  # the noise is on the feedback, not on the robot's real angles
-    support_from: load          # the feet on the ground support the body (four at a leg shift)
-    contact_tolerance: 0.001    # m, E_d of eq. 17.1
+    support_from: f_d           # the stance pair of F_D; the floor catches the swinging feet:
+    swing_foot_contact: true    # a roll of about h / d puts a swinging foot on the floor (docs/thesis_sim.md)
+    contact_tolerance: 0.001    # m, E_d of eq. 17.1: a foot this close to the floor is on it
     lying_angle: 1.5708         # rad: the body lies on the floor, the run ends

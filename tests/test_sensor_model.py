@@ -185,3 +185,58 @@ def test_l_cm_of_eq_15_3_and_15_5_recomputed(stand_y: float, cm_x: float, thesis
     geo = pendulum_geometry(feet(y=stand_y, x=0.1462), np.array([cm_x, 0.0, 0.0]), "LP1")
     assert geo.l_cm == pytest.approx(recomputed, abs=1e-4)
     assert abs(geo.l_cm - thesis) > 0.02
+
+
+def lifted(pair_up: str, lift: float = 0.01) -> np.ndarray:
+    """Stand-end feet with the pair ``pair_up`` lifted ``lift`` [m] (x of {xx0} shortened)."""
+    p = feet()
+    for leg in ("lf", "rr") if pair_up == "LP2" else ("rf", "lr"):
+        p[LEGS.index(leg), 0] -= lift
+    return p
+
+
+def test_foot_heights_of_a_level_and_a_rolled_body() -> None:
+    """Level body: the lifted feet are h above the floor; a roll about the line lowers one by d * angle."""
+    from nbt_model.sensor_model import foot_heights
+
+    p = lifted("LP2")
+    np.testing.assert_allclose(foot_heights(p, np.zeros(2), "LP1"), [0.01, 0.0, 0.0, 0.01], atol=1e-12)
+    axis = pendulum_geometry(p, np.zeros(3), "LP1").axis
+    lf, rf, lr = (foot_in_body_frame(leg, p[LEGS.index(leg)])[:2] for leg in ("lf", "rf", "lr"))
+    line = rf - lr
+    d = abs(line[0] * (lf - lr)[1] - line[1] * (lf - lr)[0]) / np.hypot(*line)
+    h = foot_heights(p, 0.01 * axis, "LP1")
+    assert h[1] == pytest.approx(0.0, abs=1e-15) and h[2] == pytest.approx(0.0, abs=1e-15)
+    assert h[0] == pytest.approx(0.01 - d * 0.01, abs=2e-5)  # the fall side goes down by d sin(angle)
+
+
+def test_floor_catches_the_falling_body_at_h_over_d() -> None:
+    """With floor contact the CM-forward fall over LP1 stops where LF touches the floor; without it, it goes on."""
+    from nbt_model.sensor_model import foot_heights
+
+    p, cm = lifted("LP2"), np.array([0.01, 0.0, 0.0])
+    free, caught = SensorModel(PARAMS), SensorModel(PARAMS)
+    for _ in range(8):
+        f = free.step(p_feet=p, p_cm=cm, support="LP1")
+        c = caught.step(p_feet=p, p_cm=cm, support="LP1", floor_contact=0.001)
+    assert abs(f.theta[0]) > 1.0  # the ch. 13 pendulum lies on the floor
+    assert foot_heights(p, c.theta[:2], "LP1")[0] == pytest.approx(0.0, abs=1e-7)
+    assert c.contact.tolist() == [True, True, True, False] and np.all(c.theta_dot == 0.0)
+    assert 0.05 < np.linalg.norm(c.theta[:2]) < 0.2  # about h / d: d = 0.10-0.14 m
+
+
+def test_landing_foot_turns_the_body_back() -> None:
+    """A caught body follows its landing foot: the LF foot put down to the stance height levels it."""
+    p, cm = lifted("LP2"), np.array([0.01, 0.0, 0.0])
+    sensor = SensorModel(PARAMS)
+    for _ in range(8):
+        tilted = sensor.step(p_feet=p, p_cm=cm, support="LP1", floor_contact=0.001)
+    p_down = p.copy()
+    p_down[LEGS.index("lf"), 0] = feet()[0, 0]
+    level = sensor.step(p_feet=p_down, p_cm=cm, support="LP1", floor_contact=0.001)
+    assert np.linalg.norm(level.theta[:2]) < 0.01 * np.linalg.norm(tilted.theta[:2])
+
+
+def test_floor_contact_tolerance_must_be_positive() -> None:
+    with pytest.raises(SensorModelError, match="floor_contact"):
+        SensorModel(PARAMS).step(p_feet=feet(), p_cm=np.zeros(3), support="LP1", floor_contact=0.0)

@@ -141,6 +141,26 @@ def test_load_rule_ignores_position_noise() -> None:
     assert out.shifts == (3, 4)
 
 
+def test_lift_ends_with_a_lifted_foot_leaning_on_the_floor() -> None:
+    """Shift 2 under noise: the body rolled onto a lifted LP2 foot (2 N) does not hold the walk in A,
+    while a leg shift still needs every foot loaded (C -> D waits for LF)."""
+    d = Driver(dataclasses.replace(THESIS, touchdown_rule="position_or_load"))
+    d.step()
+    leaning = np.array([2.0, 5.0, 6.0, 0.0])
+    assert d.step(t_b=T_DP - T_S, error=0.02, load=leaning).shifts == (2,)
+    assert d.step(t_b=T_DP - T_S, error=0.02, load=np.array([0.0, 6.6, 6.6, 0.5])).shifts == (3,)
+
+
+@pytest.mark.parametrize(("load", "lift", "expected"), [
+    (np.array([2.0, 5.0, 6.0, 0.0]), True, True), (np.array([2.0, 5.0, 6.0, 0.0]), False, False),
+    (np.array([2.0, 0.5, 6.0, 0.0]), True, False),
+])
+def test_lift_checks_only_the_standing_feet(load: np.ndarray, lift: bool, expected: bool) -> None:
+    lp1_down = np.array([False, True, True, False])
+    assert touchdown("load", p_b=P_B, p_m=P_B, e_d=0.001, expected_on_ground=lp1_down, foot_load=load,
+                     load_threshold=1.0, lift=lift) is expected
+
+
 @pytest.mark.parametrize(
     ("rule", "error", "load", "expected"),
     [

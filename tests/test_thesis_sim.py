@@ -1,4 +1,4 @@
-"""Closed-loop thesis simulation (ch. 18): Fig. 18.2 evidence, Fig. 18.3 phases, the noise test, the CLI."""
+"""Closed-loop thesis simulation (ch. 18): Fig. 18.2 (free and caught pendulum), Fig. 18.3 / 18.7, the noise test, the CLI."""
 
 from __future__ import annotations
 
@@ -60,38 +60,51 @@ def test_fig_18_2_at_the_thesis_design_point(form: str, pair: str, expected: flo
     assert (abs(abs(got) - FIG_18_2) <= 0.3 * FIG_18_2) == (form in ("divide", "none") and pair == "LP1")
 
 
-def test_real_geometry_falls_in_the_first_period() -> None:
-    """With Table A.1's shoulders and the URDF's CM the start-walk stance leaves L_CM = 7 mm.
+def nbt(*, contact: bool = True, lateral: float | None = None, **supervisor: object) -> object:
+    """NBT's config at the thesis' t_s = 0.1 s and t_dP = 0.6 s (V_D of eq. 18.1 corrected).
 
-    The 0.11 m pendulum (time constant sqrt(r/g) = 0.11 s) tips past theta_D within 0.3 s and
-    lies on the floor at 0.6 s: Fig. 18.2's 0.13 rad needs the CM within about 1 mm of the line.
+    ``contact``: the floor catches the swinging feet; ``lateral``: |z| of the foot targets [m]
+    (the thesis' 0.0152 m, eq. 15.1); ``supervisor``: overrides (e.g. the touchdown rule).
     """
     cfg = load_config("nbt", t_s=0.1)
-    cfg = dataclasses.replace(cfg, supervisor=dataclasses.replace(cfg.supervisor, v_d=SYSTEM_TEST_V_D))
-    result = simulate(cfg, duration=2.0)
-    s = result.summary
-    assert s["fell"] and s["lying_on_floor"]
-    assert s["first_outside_theta_d_s"] == pytest.approx(0.3)
-    assert s["theta_x_at_0_6_s"] < -math.pi / 2
-
-
-def stand(name: str, **supervisor: object) -> object:
-    """``name`` at t_s = 0.1 s and the system test's V_D, with the body held level (the phase
-    logic without the balance)."""
-    cfg = load_config(name, t_s=0.1)
-    supervisor = {"v_d": SYSTEM_TEST_V_D, **supervisor}
+    path = cfg.path_planner if lateral is None else dataclasses.replace(cfg.path_planner, foot_lateral_m=lateral)
     return dataclasses.replace(
-        cfg,
-        plant=dataclasses.replace(cfg.plant, body="fixed"),
-        supervisor=dataclasses.replace(cfg.supervisor, **supervisor),
+        cfg, path_planner=path,
+        plant=dataclasses.replace(cfg.plant, swing_foot_contact=contact),
+        supervisor=dataclasses.replace(cfg.supervisor, v_d=0.15283, **supervisor),
     )
 
 
-def test_fig_18_3_f_d_alternates_every_period() -> None:
-    result = simulate(stand("nbt"), duration=60.0)
+@pytest.mark.parametrize("name", ["nbt", "thesis"])
+def test_free_pendulum_falls_in_the_first_period(name: str) -> None:
+    """Without the floor under the swinging feet (ch. 13) the start-walk stance (L_CM = 7-13 mm)
+    tips past theta_D within 0.3-0.4 s and lies on the floor at 0.6 s: the 0.11 s time constant."""
+    cfg = nbt(contact=False) if name == "nbt" else load_config("thesis", t_s=0.1)
+    s = simulate(cfg, duration=2.0).summary
+    assert s["fell"] and s["lying_on_floor"] and s["phases"] == 0
+    assert s["first_outside_theta_d_s"] <= 0.4
+    assert s["theta_x_at_0_6_s"] < -math.pi / 2
+
+
+def test_fig_18_2_caught_by_the_swinging_foot() -> None:
+    """Fig. 18.2 with the thesis' foot spacing (|z| = 0.0152 m): -0.1245 rad at 0.6 s, within 30 % of 0.13.
+
+    The fall is caught where the lifted LF foot reaches the floor (h / d, plus the fall-side lift
+    of the steering controller); the sign: NBT's theta_x < 0 lowers the left side (ch. 13 prints
+    magnitudes). PyBullet with the same cores: bench/thesis_sim_vs_physics.py.
+    """
+    s = simulate(nbt(lateral=0.0152), duration=1.0).summary
+    assert s["theta_x_at_0_6_s"] == pytest.approx(-0.1245, abs=5e-4)
+    assert abs(abs(s["theta_x_at_0_6_s"]) - FIG_18_2) <= 0.3 * FIG_18_2
+
+
+def test_fig_18_3_and_18_7_walk_inside_theta_d() -> None:
+    """60 s (the 600 s run: docs/thesis_sim.md): F_D alternates 2/3 every 6 ticks, body inside theta_D."""
+    result = simulate(nbt(), duration=60.0)
     s = result.summary
     assert s["period_median_s"] == pytest.approx(0.6) and s["period_max_rel_dev"] == 0.0
     assert s["phases"] == 98 and not s["fell"]
+    assert np.all(np.abs(result.theta[:, :2]) < 0.5 * np.array(s["theta_d"][:2]))
     walking = result.f_d[result.t >= 0.6]
     changes = np.flatnonzero(np.diff(walking)) + 1
     assert set(walking) == {2, 3} and np.all(np.diff(changes) == 6)
@@ -99,27 +112,32 @@ def test_fig_18_3_f_d_alternates_every_period() -> None:
 
 def test_noise_defeats_the_thesis_touchdown_rule() -> None:
     """Sec. 18.3: with 0.08 rad on the joint feedback |P_B - P_m| < E_d = 1 mm almost never holds."""
-    s = simulate(stand("nbt", touchdown_rule="position"), duration=60.0, noise=0.08, seed=1).summary
+    s = simulate(nbt(touchdown_rule="position"), duration=60.0, noise=0.08, seed=1).summary
     assert s["phases"] == 0 and s["period_median_s"] is None  # the walk never leaves the start
 
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_nbt_touchdown_keeps_the_walk_periodic_under_noise(seed: int) -> None:
-    s = simulate(stand("nbt"), duration=60.0, noise=0.08, seed=seed).summary
+    result = simulate(nbt(), duration=60.0, noise=0.08, seed=seed)
+    s = result.summary
     assert s["phases"] == 98 and s["period_max_rel_dev"] <= 0.1 and not s["fell"]
+    assert s["max_abs_body_angle"] < 0.5 * min(s["theta_d"][:2])
 
 
 def test_thesis_targets_stall_the_thesis_rule() -> None:
-    """Erratum 7: the thesis' stand pose is 3.2 mm out of reach, so the position rule never ends A."""
-    result = simulate(stand("thesis"), duration=3.0)
+    """Erratum 7: the thesis' stand pose is 3.2 mm out of reach, so the position rule never ends A
+    (body held level: the phase logic alone)."""
+    cfg = load_config("thesis", t_s=0.1)
+    result = simulate(dataclasses.replace(cfg, plant=dataclasses.replace(cfg.plant, body="fixed")), duration=3.0)
     assert set(result.state) == {"A"} and result.summary["unreachable_ticks"] == len(result.t)
 
 
 def test_runs_are_deterministic() -> None:
-    a = simulate(stand("nbt"), duration=6.0, noise=0.08, seed=7)
-    b = simulate(stand("nbt"), duration=6.0, noise=0.08, seed=7)
+    a = simulate(nbt(), duration=6.0, noise=0.08, seed=7)
+    b = simulate(nbt(), duration=6.0, noise=0.08, seed=7)
     np.testing.assert_array_equal(a.p_m, b.p_m)
     np.testing.assert_array_equal(a.f_d, b.f_d)
+    np.testing.assert_array_equal(a.theta, b.theta)
 
 
 def test_cli_writes_csv_plots_and_json_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -128,12 +146,12 @@ def test_cli_writes_csv_plots_and_json_summary(tmp_path: Path, capsys: pytest.Ca
         import thesis_sim
     finally:
         sys.path.pop(0)
-    code = thesis_sim.main(["--duration", "3", "--noise", "0.08", "--seed", "3", "--body", "fixed", "--out", str(tmp_path)])
+    code = thesis_sim.main(["--duration", "3", "--noise", "0.08", "--seed", "3", "--out", str(tmp_path)])
     assert code == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     for key in ("theta_x_at_0_6_s", "max_abs_body_angle", "theta_d", "period_median_s", "period_max_rel_dev", "fell"):
         assert key in summary
-    assert summary["noise_rad"] == 0.08 and summary["body"] == "fixed"
+    assert summary["noise_rad"] == 0.08 and summary["body"] == "pendulum" and summary["fell"] is False
     for name in ("run.csv", "reference.csv", *(f"fig_18_{n}.png" for n in (2, 3, 7, 8, 10, 12))):
         assert (tmp_path / name).stat().st_size > 0
     header = (tmp_path / "run.csv").read_text().splitlines()[0].split(",")

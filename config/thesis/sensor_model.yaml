@@ -8,5 +8,6 @@ thesis_sim:
   ros__parameters:
     pendulum_joints: measured # Fig. 18.1: the sensor block computes the CM from the obtained (noisy) angles
     support_from: f_d         # ch. 13: the supporting pair is the stance pair of the walk phase
+    swing_foot_contact: false # ch. 13: the swinging feet pass through the floor
     contact_tolerance: 0.001  # m, E_d of eq. 17.1
     lying_angle: 1.5708       # rad: the body lies on the floor, the run ends

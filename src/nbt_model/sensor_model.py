@@ -32,6 +32,14 @@ Decisions (docs/blocks/sensor_model.md):
   carry over; the new pendulum starts from their components about the new line (angular
   momentum about the new line kept, the rimless-wheel impact). Four feet on the ground (stand):
   the body does not fall, the angular velocity is zero.
+- Floor contact of the swinging feet (NBT, optional: ``floor_contact``; ch. 13 lets the feet
+  pass through the floor): the swinging feet hang only the lift h above the floor, so a roll
+  of about h / d about the support line (d the foot's distance from it) puts one on the floor.
+  Each tick the free pendulum step is limited to the rotation at which a swinging foot reaches
+  the floor (:func:`foot_heights`, floor through the supporting feet); a caught body stops
+  (inelastic, as ch. 13 treats four-foot support) and rests on three feet, and a swinging foot
+  moved below the floor (landing) turns the body back. ``BodyAngles.contact`` names the feet on
+  the floor.
 """
 
 from __future__ import annotations
@@ -46,9 +54,16 @@ from nbt_common.params import param
 from nbt_model.frames import thesis_to_rep
 from nbt_model.geometry import DESCRIPTION
 
-__all__ = ["EQ_13_7_FORMS", "SensorModelError", "SensorModelParams", "PendulumGeometry", "BodyAngles", "SensorModel", "pendulum_geometry"]
+__all__ = [
+    "EQ_13_7_FORMS", "SensorModelError", "SensorModelParams", "PendulumGeometry", "BodyAngles", "SensorModel",
+    "pendulum_geometry", "body_rotation", "feet_in_world", "foot_heights",
+]
 
 EQ_13_7_FORMS = ("multiply", "divide", "none")
+_SLOPE_STEP_RAD = 1e-6
+"""Finite-difference step of a foot's height over the body rotation (floor contact)."""
+_NEWTON_STEPS = 3
+"""Newton steps for the rotation that puts a swinging foot on the floor (height error below 1e-7 m)."""
 
 
 class SensorModelError(ValueError):
@@ -96,10 +111,46 @@ class BodyAngles:
     theta_ddot: np.ndarray
     geometry: PendulumGeometry | None
     """The pendulum of this tick; None with four feet on the ground."""
+    contact: np.ndarray
+    """(4,) bool, LEGS order: the feet on the floor (the supporting pair, and with floor contact
+    the swinging feet within its tolerance of the floor); all four without a pendulum."""
 
 
 def _feet_in_body(p_feet: np.ndarray) -> np.ndarray:
     return DESCRIPTION.shoulders_array() + thesis_to_rep(p_feet)
+
+
+def body_rotation(theta_xy: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of the body by the rotation vector (theta_x, theta_y, 0) [rad] (eq. 13.11)."""
+    v = np.array([theta_xy[0], theta_xy[1], 0.0])
+    angle = float(np.linalg.norm(v))
+    if angle == 0.0:
+        return np.eye(3)
+    k = v / angle
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * cross + (1.0 - math.cos(angle)) * cross @ cross
+
+
+def feet_in_world(p_feet: np.ndarray, theta_xy: np.ndarray) -> np.ndarray:
+    """Feet (4, 3) of {xx0} rotated with the body by theta (x, y of {1}) [m], about the origin of {1}."""
+    return _feet_in_body(p_feet) @ body_rotation(theta_xy).T
+
+
+def foot_heights(p_feet: np.ndarray, theta_xy: np.ndarray, pair: str) -> np.ndarray:
+    """Height (4,) [m] of every foot above the floor through the feet of ``pair`` with the body at theta.
+
+    The floor height under a foot is interpolated along the support line (as H_CM, eq. 13.4);
+    the supporting feet are at 0 by construction.
+    """
+    return _heights(_feet_in_body(p_feet), theta_xy, pair)
+
+
+def _heights(feet_body: np.ndarray, theta_xy: np.ndarray, pair: str) -> np.ndarray:
+    world = feet_body @ body_rotation(theta_xy).T
+    a, b = (world[LEGS.index(leg)] for leg in LEG_PAIRS[pair])
+    line = b[:2] - a[:2]
+    along = (world[:, :2] - a[:2]) @ line / float(line @ line)
+    return world[:, 2] - (a[2] + along * (b[2] - a[2]))
 
 
 def pendulum_geometry(p_feet: np.ndarray, p_cm: np.ndarray, pair: str) -> PendulumGeometry:
@@ -148,18 +199,28 @@ class SensorModel:
             return float(self._theta[1] / math.cos(geo.psi_ip) + self._theta[0] / math.sin(geo.psi_ip))
         return 0.0
 
-    def step(self, *, p_feet: np.ndarray, p_cm: np.ndarray, support: str | None) -> BodyAngles:
-        """Advance one tick with ``support`` = "LP1", "LP2" or None (four feet on the ground)."""
+    def step(
+        self, *, p_feet: np.ndarray, p_cm: np.ndarray, support: str | None, floor_contact: float | None = None,
+    ) -> BodyAngles:
+        """Advance one tick with ``support`` = "LP1", "LP2" or None (four feet on the ground).
+
+        ``floor_contact``: None, the swinging feet pass through the floor (ch. 13); a tolerance
+        [m] (> 0), the floor stops them (module doc) and a foot within it of the floor counts as
+        on the floor.
+        """
         p_feet = np.asarray(p_feet, dtype=float)
         p_cm = np.asarray(p_cm, dtype=float)
         if p_feet.shape != (4, 3) or p_cm.shape != (3,):
             raise SensorModelError(f"feet must be (4, 3) and CM (3,), got {p_feet.shape} and {p_cm.shape}")
         if not (np.all(np.isfinite(p_feet)) and np.all(np.isfinite(p_cm))):
             raise SensorModelError("feet and CM must be finite")
+        if floor_contact is not None and not (math.isfinite(floor_contact) and floor_contact > 0.0):
+            raise SensorModelError(f"floor_contact must be a tolerance > 0 m or None, got {floor_contact}")
         if support is None:
             self._omega = np.zeros(2)
             zero = np.zeros(3)
-            return BodyAngles(theta=self._angles(self._theta), theta_dot=zero, theta_ddot=zero.copy(), geometry=None)
+            return BodyAngles(theta=self._angles(self._theta), theta_dot=zero, theta_ddot=zero.copy(), geometry=None,
+                              contact=np.ones(4, dtype=bool))
         if support not in LEG_PAIRS:
             raise SensorModelError(f"support must be one of {sorted(LEG_PAIRS)} or None, got {support!r}")
         geo = pendulum_geometry(p_feet, p_cm, support)
@@ -169,12 +230,53 @@ class SensorModel:
         rate = float(self._omega @ axis)
         d_angle = rate * t_s + 0.5 * alpha * t_s**2  # eq. 13.10
         rate += alpha * t_s  # eq. 13.9
+        contact = np.array([leg in LEG_PAIRS[support] for leg in LEGS])
+        if floor_contact is not None:
+            caught = self._floor_limit(p_feet, support, axis, d_angle)
+            if caught != d_angle:
+                d_angle, rate = caught, 0.0  # inelastic: the foot on the floor stops the rotation
+            heights = _heights(_feet_in_body(p_feet), self._theta + d_angle * axis, support)
+            contact |= heights <= floor_contact
         self._theta = self._theta + d_angle * axis
         self._omega = rate * axis
         return BodyAngles(
             theta=self._angles(self._theta), theta_dot=self._angles(self._omega),
-            theta_ddot=self._angles(alpha * axis), geometry=geo,
+            theta_ddot=self._angles(alpha * axis), geometry=geo, contact=contact,
         )
+
+    def _floor_limit(self, p_feet: np.ndarray, support: str, axis: np.ndarray, d_free: float) -> float:
+        """The rotation about ``axis`` [rad] nearest ``d_free`` that keeps every swinging foot on or above the floor.
+
+        Each swinging foot's height is (to the rounding of a tick's rotation) linear in the
+        rotation d: a foot on the fall side bounds d from above, one on the other side from
+        below. Newton steps from ``d_free`` find each bound; if the bounds cross (both swinging
+        feet below the floor) the body takes the rotation between them.
+        """
+        swinging = [i for i, leg in enumerate(LEGS) if leg not in LEG_PAIRS[support]]
+        feet_body = _feet_in_body(p_feet)
+        at_free = _heights(feet_body, self._theta + d_free * axis, support)
+        low, high = -math.inf, math.inf
+        for i in swinging:
+            if at_free[i] >= 0.0:
+                continue
+
+            def height(d: float) -> float:
+                return float(_heights(feet_body, self._theta + d * axis, support)[i])
+
+            d, h = d_free, float(at_free[i])
+            slope = (height(d + _SLOPE_STEP_RAD) - h) / _SLOPE_STEP_RAD
+            if slope == 0.0:
+                continue
+            for _ in range(_NEWTON_STEPS):
+                d -= h / slope
+                h = height(d)
+            if slope < 0.0:
+                high = min(high, d)
+            else:
+                low = max(low, d)
+        if low > high:
+            return 0.5 * (low + high)
+        return min(max(d_free, low), high)
 
     @staticmethod
     def _angles(xy: np.ndarray) -> np.ndarray:

@@ -12,9 +12,11 @@ Fig. 7.1 / Fig. 18.1:
 5. sensor model (ch. 13) -> theta_N,m from the feet and the CM (H2's Pinocchio model);
 6. supervisor -> the next A_D, V_D, F_D.
 
-Two plant choices differ between the thesis' simulation and NBT's (``ThesisSimParams``):
-whether the pendulum sees the noisy or the commanded joints, and whether its support is the
-stance pair of F_D or the feet that actually carry load.
+Three plant choices differ between the thesis' simulation and NBT's (``ThesisSimParams``):
+whether the pendulum sees the noisy or the commanded joints, whether its support is the stance
+pair of F_D or the feet that carry load, and whether the floor stops the swinging feet (NBT: the
+body rolls about h / d, d the swinging foot's distance from the support line, and rests on three
+feet; the foot loads then follow the statics of the feet on the floor).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from nbt_common.params import CONFIG_DIR, load, param
 from nbt_model.dynamics import RobotDynamics
 from nbt_model.kinematics import UnreachableTarget, forward_all, inverse_all, measured_foot_positions
 from nbt_model.reachability import reach
-from nbt_model.sensor_model import SensorModel, SensorModelParams
+from nbt_model.sensor_model import SensorModel, SensorModelParams, body_rotation, feet_in_world
 from nbt_planning.path_planner import PathPlanner, PathPlannerParams, tick_time
 from nbt_planning.trajectory_planner import TrajectoryPlanner, TrajectoryPlannerParams
 from nbt_steering.core import Steering, SteeringParams, swing_legs
@@ -66,10 +68,21 @@ class ThesisSimParams:
         1.5708, "|theta_N,m| about x or y at which the body lies on the floor: the run ends there",
         unit="rad", min=0.1, max=3.2,
     )
-    contact_tolerance: float = param(
-        0.001, "a swinging foot carries load once it is this close to its target P_B (ch. 17: in the "
-        "simulation the load rises when the position is obtained)", unit="m", min=0.0, max=0.05, ref="ch. 17",
+    swing_foot_contact: bool = param(
+        False, "the floor stops the swinging feet: a roll about the support line that brings one onto "
+        "the floor is caught there (inelastic) and the foot carries load (ch. 13 lets them pass through)",
+        ref="ch. 13, sec. 16.2 (theta_D: the roll that puts a foot on the floor)",
     )
+    contact_tolerance: float = param(
+        0.001, "with swing_foot_contact: a foot this close to the floor is on it; without: a swinging foot "
+        "carries load once this close to its target P_B (ch. 17: in the simulation the load rises when the "
+        "position is obtained)", unit="m", min=1e-6, max=0.05, ref="ch. 17",
+    )
+
+    def __post_init__(self) -> None:
+        if self.swing_foot_contact and self.support_from != "f_d":
+            raise ValueError("swing_foot_contact puts the pendulum on the stance pair of F_D and lets the floor "
+                             f"catch the swinging feet; it needs support_from: f_d, got {self.support_from!r}")
 
 
 @dataclass(frozen=True)
@@ -134,6 +147,7 @@ class SimResult:
     q_m: np.ndarray
     p_cm: np.ndarray
     unreachable: np.ndarray
+    foot_load: np.ndarray
     summary: dict
 
 
@@ -148,6 +162,23 @@ def _support(plant: ThesisSimParams, f_d: int, loaded: np.ndarray) -> str | None
         if np.array_equal(loaded, mask):
             return pair
     return None
+
+
+def _static_loads(world: np.ndarray, cm: np.ndarray, contact: np.ndarray, weight: float) -> np.ndarray:
+    """Foot loads (4,) [N] of the feet on the floor: on three, the statics of the CM's ground point in the
+    triangle (barycentric weights, a foot outside the CM's side carries 0); otherwise shared equally."""
+    loads = np.zeros(4)
+    feet = np.flatnonzero(contact)
+    if len(feet) == 3:
+        a, b, c = world[feet, :2]
+        basis = np.column_stack([b - a, c - a])
+        if abs(np.linalg.det(basis)) > 0.0:
+            wb, wc = np.linalg.solve(basis, cm[:2] - a)
+            share = np.clip(np.array([1.0 - wb - wc, wb, wc]), 0.0, None)
+            loads[feet] = weight * share / share.sum()
+            return loads
+    loads[feet] = weight / max(len(feet), 1)
+    return loads
 
 
 def _loaded_feet(plant: ThesisSimParams, f_d: int, p_true: np.ndarray, p_b: np.ndarray) -> np.ndarray:
@@ -183,7 +214,7 @@ def simulate(cfg: SimConfig, *, duration: float, noise: float = 0.0, seed: int =
     out = supervisor.step(0.0, a_b=0, p_b=stand, t_db=cfg.path_planner.t_dp_initial_s, t_b=0.0, p_m=p_m,
                           theta_nm=theta, foot_load=np.full(4, weight / 4))
 
-    rec = {k: [] for k in ("t", "state", "f_d", "a_b", "theta", "p_p", "p_b", "p_t", "p_m", "q", "q_m", "p_cm", "unreachable")}
+    rec = {k: [] for k in ("t", "state", "f_d", "a_b", "theta", "p_p", "p_b", "p_t", "p_m", "q", "q_m", "p_cm", "unreachable", "foot_load")}
     for i in range(n):
         t = tick_time(i, t_s)
         f_d = out.f_d
@@ -197,14 +228,21 @@ def simulate(cfg: SimConfig, *, duration: float, noise: float = 0.0, seed: int =
         q_pendulum = q_m if cfg.plant.pendulum_joints == "measured" else q
         p_cm = dyn.centre_of_mass(np.concatenate([q_pendulum.ravel(), np.zeros(_N_BODY_JOINTS)]))
         loaded = _loaded_feet(cfg.plant, f_d, p_true, steer.p_b)
-        if cfg.plant.body == "pendulum":
-            theta = sensor.step(p_feet=forward_all(q_pendulum), p_cm=p_cm, support=_support(cfg.plant, f_d, loaded)).theta
         foot_load = np.where(loaded, weight / max(int(loaded.sum()), 1), 0.0)
+        if cfg.plant.body == "pendulum":
+            p_feet = forward_all(q_pendulum)
+            body = sensor.step(p_feet=p_feet, p_cm=p_cm, support=_support(cfg.plant, f_d, loaded),
+                               floor_contact=cfg.plant.contact_tolerance if cfg.plant.swing_foot_contact else None)
+            theta = body.theta
+            if cfg.plant.swing_foot_contact:
+                loaded = body.contact
+                foot_load = _static_loads(feet_in_world(p_feet, theta), body_rotation(theta) @ p_cm, loaded, weight)
         out = supervisor.step(t, a_b=steer.a_b, p_b=steer.p_b, t_db=steer.t_db, t_b=steer.t_b, p_m=p_m,
                               theta_nm=theta, foot_load=foot_load)
         for key, value in (("t", t), ("state", out.state), ("f_d", f_d), ("a_b", steer.a_b), ("theta", theta),
                            ("p_p", plan.p_p), ("p_b", steer.p_b), ("p_t", setpoint.p_t), ("p_m", p_m), ("q", q),
-                           ("q_m", q_m), ("p_cm", p_cm), ("unreachable", unreachable)):
+                           ("q_m", q_m), ("p_cm", p_cm), ("unreachable", unreachable),
+                           ("foot_load", foot_load)):
             rec[key].append(value)
         if np.any(np.abs(theta[:2]) > cfg.plant.lying_angle):
             break

@@ -18,7 +18,8 @@ F_D = 0 (stand in the pose of Fig. 5.4a) is NBT's value for "no walk phase" (the
 states they leave):
 
 - 1  A (standing) -> A (lifting): the walk is commanded.
-- 2  A -> B: start-walk period used and LP2 up, LP1 down (touchdown rule).
+- 2  A -> B: start-walk period used and LP2 up, LP1 down (touchdown rule; the load only has to
+  show LP1 carrying, a lifted foot the body leans on may carry some: nbt_supervisor.touchdown).
 - 3  B -> C, 5  D -> E: period used, t_B = t_dB - t_s (ch. 17).
 - 4  C -> D, 6  E -> B: all feet on the ground at their targets (touchdown rule, eq. 17.1).
 - 7  B -> F, 8  C -> F, 9  D -> F, 10  E -> F: A_B = 1, the steering controller cannot correct
@@ -182,7 +183,7 @@ class Supervisor:
             return touchdown(
                 self.params.touchdown_rule, p_b=p_b, p_m=p_m, e_d=self.params.e_d,
                 expected_on_ground=_on_ground(swinging), foot_load=foot_load,
-                load_threshold=self.params.load_threshold,
+                load_threshold=self.params.load_threshold, lift=swinging is not None,
             )
 
         ticks_used = round(t_b / self.params.t_s)

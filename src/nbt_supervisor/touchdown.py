@@ -11,6 +11,11 @@ load to make the shift robust against noisy position feedback. Rules:
   foot expected in the air carries less.
 - ``position_and_load``: both (ch. 17: each guards against the other's misreadings).
 - ``position_or_load``: either (ch. 20: the load decides when noise hides the position).
+
+A lift (the end of the start walk, shift 2) asks the load only about the feet expected on the
+ground: a lifted foot that the rolling body leans on carries part of the weight (ch. 17: "the
+foot touch the ground doing the swing phase" is the load signal's known misreading), and the
+walk goes on from there.
 """
 
 from __future__ import annotations
@@ -38,9 +43,14 @@ def feet_at_targets(p_b: np.ndarray, p_m: np.ndarray, e_d: float) -> bool:
     return bool(np.all(np.linalg.norm(p_b - p_m, axis=1) < e_d))
 
 
-def feet_loaded(foot_load: np.ndarray, expected_on_ground: np.ndarray, threshold: float) -> bool:
-    """True when the loads (4,) [N] say exactly the ``expected_on_ground`` (4,) feet stand."""
+def feet_loaded(foot_load: np.ndarray, expected_on_ground: np.ndarray, threshold: float, *, lift: bool = False) -> bool:
+    """True when the loads (4,) [N] say exactly the ``expected_on_ground`` (4,) feet stand.
+
+    ``lift``: only the feet expected on the ground are checked (module doc).
+    """
     on_ground = foot_load >= threshold
+    if lift:
+        return bool(np.all(on_ground[expected_on_ground]))
     return bool(np.all(on_ground == expected_on_ground))
 
 
@@ -53,8 +63,9 @@ def touchdown(
     expected_on_ground: np.ndarray,
     foot_load: np.ndarray | None,
     load_threshold: float,
+    lift: bool = False,
 ) -> bool:
-    """Whether the feet have reached their targets by ``rule`` (one of :data:`RULES`)."""
+    """Whether the feet have reached their targets by ``rule`` (one of :data:`RULES`); ``lift``: see module doc."""
     if rule not in RULES:
         raise TouchdownInputError(f"unknown touchdown rule {rule!r} (known: {', '.join(RULES)})")
     p_b = np.asarray(p_b, dtype=float)
@@ -71,7 +82,7 @@ def touchdown(
     load = np.asarray(foot_load, dtype=float)
     if load.shape != (4,) or not np.all(np.isfinite(load)):
         raise TouchdownInputError(f"foot load must be 4 finite values, got {load.tolist()}")
-    loaded = feet_loaded(load, np.asarray(expected_on_ground, dtype=bool), load_threshold)
+    loaded = feet_loaded(load, np.asarray(expected_on_ground, dtype=bool), load_threshold, lift=lift)
     if rule == "load":
         return loaded
     if rule == "position_and_load":

@@ -159,3 +159,28 @@ def test_fast_tf_encoder_equals_the_schema_encoder(transforms: list[dict]) -> No
     assert fast == cdr.encode(cdr.TF_MESSAGE, {"transforms": transforms})
     decoded = cdr.decode(cdr.TF_MESSAGE, fast)
     assert [t.child_frame_id for t in decoded.transforms] == [t["child_frame_id"] for t in transforms]
+
+
+@given(names=st.lists(ros_text, max_size=6), data=st.data())
+def test_joint_positions_read_straight_from_cdr(names: list[str], data: st.DataObject) -> None:
+    msg = JointState(name=names, position=data.draw(st.lists(finite, min_size=len(names), max_size=len(names))))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = data.draw(st.integers(0, 2**31 - 1)), 5
+    msg.header.frame_id = data.draw(ros_text)
+    stamp, positions = cdr.joint_positions(cdr.encode("sensor_msgs/msg/JointState", msg))
+    assert stamp == msg.header.stamp.sec * 10**9 + 5
+    assert positions == dict(zip(msg.name, msg.position))
+
+
+def test_odometry_pose_read_straight_from_cdr() -> None:
+    msg = Odometry(child_frame_id="base_link")
+    msg.header.frame_id = "odom"
+    msg.header.stamp.sec = 3
+    msg.pose.pose.position.x, msg.pose.pose.orientation.w, msg.pose.pose.orientation.z = 0.5, 0.8, 0.6
+    assert cdr.odometry_pose(serialize_message(msg)) == (3 * 10**9, "odom", "base_link", (0.5, 0.0, 0.0),
+                                                         (0.0, 0.0, 0.6, 0.8))
+
+
+@pytest.mark.parametrize("data", [b"", b"\x00\x01\x00\x00", b"\x01\x00\x00\x00" + bytes(40)])
+def test_truncated_or_big_endian_cdr_raises(data: bytes) -> None:
+    with pytest.raises(cdr.CdrError):
+        cdr.joint_positions(data)

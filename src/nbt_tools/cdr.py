@@ -18,7 +18,8 @@ from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
 from nbt_tools.msgdefs import message_definition
 
-__all__ = ["to_plain", "encode", "decode", "encode_tf_message", "TF_MESSAGE"]
+__all__ = ["to_plain", "encode", "decode", "encode_tf_message", "TF_MESSAGE", "CdrError", "joint_positions",
+           "odometry_pose"]
 
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"
@@ -83,3 +84,66 @@ def encode_tf_message(transforms: Sequence[Mapping[str, Any]]) -> bytes:
         t, r = transform["translation"], transform["rotation"]
         buf.extend(struct.pack("<7d", t["x"], t["y"], t["z"], r["x"], r["y"], r["z"], r["w"]))
     return bytes(buf)
+
+
+class CdrError(ValueError):
+    """CDR bytes too short or malformed for the expected message."""
+
+
+class _Cursor:
+    """Reads little-endian CDR primitives, aligned relative to the encapsulation header."""
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4 or data[:2] != _ENCAPSULATION_LE[:2]:
+            raise CdrError("not little-endian CDR")
+        self.data, self.pos = data, 4
+
+    def _take(self, fmt: str, size: int, align: int) -> tuple:
+        self.pos += -(self.pos - 4) % align
+        end = self.pos + size
+        if end > len(self.data):
+            raise CdrError(f"message ends at byte {len(self.data)}, field needs {end}")
+        value = struct.unpack_from(fmt, self.data, self.pos)
+        self.pos = end
+        return value
+
+    def uint32(self) -> int:
+        return self._take("<I", 4, 4)[0]
+
+    def string(self) -> str:
+        n = self.uint32()
+        if n == 0 or self.pos + n > len(self.data):
+            raise CdrError("bad string length")
+        text = self.data[self.pos:self.pos + n - 1].decode("utf-8")
+        self.pos += n
+        return text
+
+    def float64s(self, n: int) -> tuple[float, ...]:
+        return self._take(f"<{n}d", 8 * n, 8) if n else ()
+
+    def stamp_ns(self) -> int:
+        sec, nanosec = self._take("<iI", 8, 4)
+        return sec * 10**9 + nanosec
+
+
+def joint_positions(data: bytes) -> tuple[int, dict[str, float]]:
+    """(header stamp [ns], name -> position) of sensor_msgs/msg/JointState CDR bytes, without
+    building the message (the recorder turns every joint state into /tf)."""
+    c = _Cursor(data)
+    stamp = c.stamp_ns()
+    c.string()  # frame_id
+    names = [c.string() for _ in range(c.uint32())]
+    positions = c.float64s(c.uint32())
+    if len(positions) != len(names):
+        raise CdrError(f"{len(names)} joint names but {len(positions)} positions")
+    return stamp, dict(zip(names, positions))
+
+
+def odometry_pose(data: bytes) -> tuple[int, str, str, tuple[float, ...], tuple[float, ...]]:
+    """(stamp [ns], frame_id, child_frame_id, position xyz [m], orientation xyzw) of
+    nav_msgs/msg/Odometry CDR bytes."""
+    c = _Cursor(data)
+    stamp = c.stamp_ns()
+    frame, child = c.string(), c.string()
+    pose = c.float64s(7)
+    return stamp, frame, child, pose[:3], pose[3:]

@@ -26,7 +26,6 @@ from functools import partial
 from pathlib import Path
 
 import rclpy
-from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
@@ -34,13 +33,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from nbt_common import topics as graph
 from nbt_common.node_runtime import make_executor, stop_on_signals
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load, param
-from nbt_tools.cdr import TF_MESSAGE, encode_tf_message
+from nbt_tools.cdr import TF_MESSAGE, CdrError, encode_tf_message, joint_positions, odometry_pose
 from nbt_tools.msgdefs import type_name_of
 from nbt_tools.qos import from_rclpy
 from nbt_tools.tf_tree import TfTree, TfTreeError, transform_stamped
@@ -126,26 +124,28 @@ class Recorder(Node):
         now = self._now_ns()
         self.writer.write(topic, data, now)
         if topic == graph.JOINT_STATES.name and self._tf_tree is not None:
-            self._joint_states_to_tf(deserialize_message(data, JointState), now)
+            self._joint_states_to_tf(data, now)
         elif topic == graph.ODOM.name:
-            self._odom_to_tf(deserialize_message(data, Odometry), now)
+            self._odom_to_tf(data, now)
         elif topic == graph.ROBOT_DESCRIPTION.name and self._tf_tree is None:
             self._set_urdf(deserialize_message(data, String).data)
 
-    def _joint_states_to_tf(self, msg: JointState, now: int) -> None:
-        stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    def _joint_states_to_tf(self, data: bytes, now: int) -> None:
         try:
-            transforms = self._tf_tree.joint_transforms(dict(zip(msg.name, msg.position)), stamp_ns)  # type: ignore[union-attr]
-        except TfTreeError as exc:
+            stamp_ns, positions = joint_positions(data)
+            transforms = self._tf_tree.joint_transforms(positions, stamp_ns)  # type: ignore[union-attr]
+        except (CdrError, TfTreeError) as exc:
             self.get_logger().warning(f"joint state not turned into /tf: {exc}", throttle_duration_sec=5.0)
             return
         self.writer.write(TF_TOPIC, encode_tf_message(transforms), now)
 
-    def _odom_to_tf(self, msg: Odometry, now: int) -> None:
-        stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        tf = transform_stamped(msg.header.frame_id or graph.ODOM_FRAME, msg.child_frame_id or graph.BASE_FRAME,
-                               stamp_ns, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+    def _odom_to_tf(self, data: bytes, now: int) -> None:
+        try:
+            stamp_ns, frame, child, position, orientation = odometry_pose(data)
+        except CdrError as exc:
+            self.get_logger().warning(f"odometry not turned into /tf: {exc}", throttle_duration_sec=5.0)
+            return
+        tf = transform_stamped(frame or graph.ODOM_FRAME, child or graph.BASE_FRAME, stamp_ns, position, orientation)
         self.writer.write(TF_TOPIC, encode_tf_message([tf]), now)
 
     def drain(self, executor: Executor, quiet_s: float = _DRAIN_QUIET_S) -> None:

@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
 from rosidl_generator_type_description import calculate_type_hash
 from sensor_msgs.msg import JointState
 
@@ -178,6 +179,12 @@ def test_odometry_pose_read_straight_from_cdr() -> None:
     msg.pose.pose.position.x, msg.pose.pose.orientation.w, msg.pose.pose.orientation.z = 0.5, 0.8, 0.6
     assert cdr.odometry_pose(serialize_message(msg)) == (3 * 10**9, "odom", "base_link", (0.5, 0.0, 0.0),
                                                          (0.0, 0.0, 0.6, 0.8))
+
+
+def test_clock_read_straight_from_cdr() -> None:
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = 12, 340_000_000
+    assert cdr.clock_ns(serialize_message(msg)) == 12_340_000_000
 
 
 @pytest.mark.parametrize("data", [b"", b"\x00\x01\x00\x00", b"\x01\x00\x00\x00" + bytes(40)])

@@ -19,7 +19,7 @@ from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 from nbt_tools.msgdefs import message_definition
 
 __all__ = ["to_plain", "encode", "decode", "encode_tf_message", "TF_MESSAGE", "CdrError", "joint_positions",
-           "odometry_pose"]
+           "odometry_pose", "clock_ns"]
 
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"
@@ -147,3 +147,8 @@ def odometry_pose(data: bytes) -> tuple[int, str, str, tuple[float, ...], tuple[
     frame, child = c.string(), c.string()
     pose = c.float64s(7)
     return stamp, frame, child, pose[:3], pose[3:]
+
+
+def clock_ns(data: bytes) -> int:
+    """The time [ns] of rosgraph_msgs/msg/Clock CDR bytes."""
+    return _Cursor(data).stamp_ns()

@@ -32,13 +32,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from nbt_common import topics as graph
 from nbt_common.node_runtime import make_executor, stop_on_signals
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load, param
-from nbt_tools.cdr import TF_MESSAGE, CdrError, encode_tf_message, joint_positions, odometry_pose
+from nbt_tools.cdr import TF_MESSAGE, CdrError, clock_ns, encode_tf_message, joint_positions, odometry_pose
 from nbt_tools.msgdefs import type_name_of
 from nbt_tools.qos import from_rclpy
 from nbt_tools.tf_tree import TfTree, TfTreeError, transform_stamped
@@ -119,8 +118,10 @@ class Recorder(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if topic == graph.CLOCK.name:
-            clock = deserialize_message(data, Clock).clock
-            self._clock_ns = max(self._clock_ns, clock.sec * 10**9 + clock.nanosec)
+            try:
+                self._clock_ns = max(self._clock_ns, clock_ns(data))
+            except CdrError as exc:
+                self.get_logger().warning(f"unreadable /clock: {exc}", throttle_duration_sec=5.0)
         now = self._now_ns()
         self.writer.write(topic, data, now)
         if topic == graph.JOINT_STATES.name and self._tf_tree is not None:

@@ -35,6 +35,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=0, help="seed of the noise generator")
     ap.add_argument("--out", type=Path, default=None, help="directory for CSV and PNG files (none: summary only)")
     ap.add_argument("--config", choices=CONFIGS, default="nbt", help="parameter set: config/thesis/* or config/*")
+    ap.add_argument("--v-d", type=float, default=None,
+                    help="override V_D [m/s] (0.15283: the thesis' t_dP = 0.6 s, eq. 18.1 corrected)")
+    ap.add_argument("--swing-foot-contact", choices=("true", "false"), default=None,
+                    help="override the plant's swing-foot floor contact (false: the free ch. 13 pendulum)")
     ap.add_argument("--touchdown", choices=RULES, default=None, help="override the supervisor's touchdown rule")
     ap.add_argument("--body", choices=("pendulum", "fixed"), default=None, help="override the plant's body model")
     ap.add_argument("--eq-13-7", choices=EQ_13_7_FORMS, default=None, help="override the sensor model's eq. 13.7 form")
@@ -45,6 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
     with exit_on_config_error("thesis_sim"):
         cfg = load_config(args.config, t_s=args.t_s)
+    if args.v_d is not None:
+        cfg = dataclasses.replace(cfg, supervisor=dataclasses.replace(cfg.supervisor, v_d=args.v_d))
+    if args.swing_foot_contact is not None:
+        cfg = dataclasses.replace(cfg, plant=dataclasses.replace(
+            cfg.plant, swing_foot_contact=args.swing_foot_contact == "true", support_from="f_d"))
     if args.touchdown:
         cfg = dataclasses.replace(cfg, supervisor=dataclasses.replace(cfg.supervisor, touchdown_rule=args.touchdown))
     if args.body:
@@ -57,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"thesis_sim: {exc}", file=sys.stderr)
         return 2
     summary = dict(result.summary, touchdown_rule=cfg.supervisor.touchdown_rule, body=cfg.plant.body,
-                   eq_13_7=cfg.sensor_model.eq_13_7)
+                   eq_13_7=cfg.sensor_model.eq_13_7, swing_foot_contact=cfg.plant.swing_foot_contact,
+                   v_d=cfg.supervisor.v_d)
     if args.out is not None:
         reference = result if args.noise == 0.0 else simulate(cfg, duration=args.duration, noise=0.0, seed=args.seed)
         args.out.mkdir(parents=True, exist_ok=True)

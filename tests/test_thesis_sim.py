@@ -156,3 +156,22 @@ def test_cli_writes_csv_plots_and_json_summary(tmp_path: Path, capsys: pytest.Ca
         assert (tmp_path / name).stat().st_size > 0
     header = (tmp_path / "run.csv").read_text().splitlines()[0].split(",")
     assert header[:4] == ["t", "state", "f_d", "a_b"] and "p_m_rf_x" in header
+
+
+@pytest.mark.physics
+def test_caught_pendulum_matches_pybullet_in_the_first_period() -> None:
+    """The same cores closed around PyBullet (bench/thesis_sim_vs_physics.py) roll as the caught pendulum.
+
+    Start walk at t_s = 0.1 s: PyBullet -0.0847 rad at 0.6 s, the caught pendulum -0.0840 rad
+    (NBT's |z| = 0.04 m), the free one lies on the floor.
+    """
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from thesis_sim_vs_physics import physics_run
+    finally:
+        sys.path.pop(0)
+    cfg = nbt()
+    physics = physics_run(cfg, 1.0)
+    caught = simulate(cfg, duration=1.0)
+    np.testing.assert_allclose(physics["theta"][:6], caught.theta[:6, :2], atol=0.01)
+    assert physics["theta"][5, 0] == pytest.approx(caught.summary["theta_x_at_0_6_s"], rel=0.05)

@@ -63,8 +63,10 @@ __all__ = [
     "foot_frame",
 ]
 
-TICK_DEPTH = 100
-"""Queue depth of per-tick topics: ticks a consumer may lag behind before messages drop."""
+TICK_DEPTH = 1000
+"""History of per-tick topics (10 s at 100 Hz): how far a reliable consumer may lag behind
+(unacknowledged samples beyond it are overwritten: a CPU-starved monitor or recorder would
+lose them) and how much a late joiner receives."""
 
 TICK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

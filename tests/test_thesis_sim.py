@@ -155,7 +155,7 @@ def test_cli_writes_csv_plots_and_json_summary(tmp_path: Path, capsys: pytest.Ca
     for name in ("run.csv", "reference.csv", *(f"fig_18_{n}.png" for n in (2, 3, 7, 8, 10, 12))):
         assert (tmp_path / name).stat().st_size > 0
     header = (tmp_path / "run.csv").read_text().splitlines()[0].split(",")
-    assert header[:4] == ["t", "state", "f_d", "a_b"] and "p_m_rf_x" in header
+    assert header[:4] == ["t", "state", "f_d", "a_b"] and "p_m_rf_x" in header and header[-1] == "foot_load_rr"
 
 
 @pytest.mark.physics

@@ -302,7 +302,7 @@ def summarize(r: dict, cfg: SimConfig, theta_d: np.ndarray, *, noise: float, see
 
 
 def write_csv(result: SimResult, path: Path) -> None:
-    """One row per tick: t, state, F_D, A_B, theta, P_B, P_m, P_T (per leg), CM, joint angles."""
+    """One row per tick: t, state, F_D, A_B, theta, P_B, P_m, P_T (per leg), CM, joint angles, foot loads."""
     cols = ["t", "state", "f_d", "a_b", "theta_x", "theta_y", "theta_z"]
     rows = [result.t[:, None], result.state[:, None], result.f_d[:, None], result.a_b[:, None], result.theta]
     for name in ("p_b", "p_m", "p_t"):
@@ -315,6 +315,8 @@ def write_csv(result: SimResult, path: Path) -> None:
         for j, leg in enumerate(LEGS):
             cols += [f"{name}_{leg}_{k}" for k in (1, 2, 3)]
             rows.append(getattr(result, name)[:, j, :])
+    cols += [f"foot_load_{leg}" for leg in LEGS]
+    rows.append(result.foot_load)
     table = np.concatenate([np.asarray(r, dtype=object) for r in rows], axis=1)
     with path.open("w", encoding="utf-8") as fh:
         fh.write(",".join(cols) + "\n")

@@ -247,9 +247,9 @@ class SensorModel:
     def _floor_limit(self, p_feet: np.ndarray, support: str, axis: np.ndarray, d_free: float) -> float:
         """The rotation about ``axis`` [rad] nearest ``d_free`` that keeps every swinging foot on or above the floor.
 
-        Each swinging foot's height is (to the rounding of a tick's rotation) linear in the
-        rotation d: a foot on the fall side bounds d from above, one on the other side from
-        below. Newton steps from ``d_free`` find each bound; if the bounds cross (both swinging
+        Over a tick's rotation each swinging foot's height is nearly linear in the rotation d: a
+        foot on the fall side bounds d from above, one on the other side from below. Newton steps
+        from ``d_free`` (with the slope there) find each bound; if the bounds cross (both swinging
         feet below the floor) the body takes the rotation between them.
         """
         swinging = [i for i, leg in enumerate(LEGS) if leg not in LEG_PAIRS[support]]

@@ -7,6 +7,9 @@ steering:
     # are all inside the working ranges (tests/test_steering.py checks with nbt_model.reach).
     p_m_opp: [0.1300, -0.0450, -0.0850,  0.1300, -0.0450, 0.0850,  0.1300, -0.0450, 0.0850,  0.1300, -0.0450, -0.0850]
     p_m_sid_z: [0.1030, -0.1030, 0.1030, -0.1030]   # eq. 16.13
-    heading_gain: 0.05        # m/rad, NBT heading hold (not in the thesis)
+    t_s: 0.01                 # 100 Hz control; same in every control node
+    heading_gain: 0.05        # m/rad, NBT heading hold, P (not in the thesis)
+    heading_integral_gain: 0.05   # m/(rad s), NBT heading hold, I
     heading_max_offset: 0.01  # m
+    check_reach: true         # ch. 20: nearest reachable point instead of an unreachable P_B
     theta_level: 0.01

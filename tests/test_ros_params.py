@@ -59,7 +59,7 @@ def test_every_node_config_loads(name: str) -> None:
 
 def test_shared_values_agree() -> None:
     t_s = {name: load(params_class(name), name, CONFIG_DIR / f"{name}.yaml") for name in NODES}
-    periods = {t_s[n].t_s for n in ("supervisor", "path_planner", "trajectory_planner", "model")}
+    periods = {t_s[n].t_s for n in ("supervisor", "path_planner", "steering", "trajectory_planner", "model")}
     periods |= {t_s[n].control_period_s for n in ("sim_bridge", "mock_driver")}
     assert periods == {0.01}
     # the driver's stand pose is the path planner's F_D = 0 target (the supervisor's stand)

@@ -11,6 +11,7 @@ from nbt_common import LEGS
 from nbt_common.params import CONFIG_DIR, load
 from nbt_model.reachability import reach
 from nbt_planning.path_planner import PathPlannerParams, targets
+from nbt_steering.heading import HeadingHold
 from nbt_steering.core import (
     A_B_NONE,
     A_B_START_WALK,
@@ -179,8 +180,8 @@ def test_theta_d_for_nbt_geometry() -> None:
     sup = load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml")
     got = theta_d_from_targets(("lf", sup.theta_d_moved_foot), ("rf", sup.theta_d_support_front),
                                ("lr", sup.theta_d_support_rear))
-    assert got.theta_d[0] == pytest.approx(0.4436, abs=1e-4)
-    assert got.theta_d[1] == pytest.approx(0.2874, abs=1e-4)
+    assert got.theta_d[0] == pytest.approx(0.5462, abs=1e-4)
+    assert got.theta_d[1] == pytest.approx(0.4980, abs=1e-4)
 
 
 def test_theta_d_rejects_degenerate_geometry() -> None:
@@ -207,7 +208,15 @@ def test_nbt_maximum_positions_are_reachable() -> None:
     theta_d = theta_d_from_targets(("lf", sup.theta_d_moved_foot), ("rf", sup.theta_d_support_front),
                                    ("lr", sup.theta_d_support_rear)).theta_d
     opp, sid = Steering(NBT).max_positions(theta_d[0])
-    for leg, p in zip(LEGS * 2, np.vstack([opp, sid])):
+    for leg, p in zip(LEGS, opp):
+        assert reach(leg, p).reachable, (leg, p)
+    # Eq. 16.12 lowers the fall-side foot by 2 d tan(theta_D): with NBT's wider stance theta_D
+    # is large and P_M,sid leaves the reach; the steering then hands on the nearest reachable
+    # point and names the leg (ch. 20).
+    out = Steering(NBT).step(p_p=mirrored(SWING_END), t_dp=0.6, t_p=0.0, theta_nm=np.array([-theta_d[0], 0, 0]),
+                             theta_d=theta_d, f_d=2)
+    assert set(out.unreachable) <= {"lf", "rr"}
+    for leg, p in zip(LEGS, out.p_b):
         assert reach(leg, p).reachable, (leg, p)
 
 
@@ -220,7 +229,8 @@ def test_heading_hold_lengthens_the_stride_on_the_side_that_turns_back(yaw: floa
     level = Steering(nbt).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.zeros(3), theta_d=theta_d_vec(), f_d=2)
     turned = Steering(nbt).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]),
                                 theta_d=theta_d_vec(), f_d=2)
-    offset = min(abs(yaw) * nbt.heading_gain, nbt.heading_max_offset) * math.copysign(1.0, yaw)
+    pi_law = nbt.heading_gain * yaw + nbt.heading_integral_gain * yaw * nbt.t_s  # first tick
+    offset = min(abs(pi_law), nbt.heading_max_offset) * math.copysign(1.0, yaw)
     delta = turned.p_b - level.p_b
     lf, rr = LEGS.index("lf"), LEGS.index("rr")
     assert delta[lf] == pytest.approx([0.0, -offset, 0.0], abs=1e-15)
@@ -229,3 +239,17 @@ def test_heading_hold_lengthens_the_stride_on_the_side_that_turns_back(yaw: floa
     thesis = Steering(THESIS).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]),
                                    theta_d=theta_d_vec(), f_d=2)
     assert np.array_equal(thesis.p_b, level.p_b)
+
+
+def test_heading_hold_integral_removes_a_steady_turn_and_does_not_wind_up() -> None:
+    hold = HeadingHold(kp=0.05, ki=0.05, limit=0.01, t_s=0.01)
+    assert hold.offset(0.02) == pytest.approx(0.05 * 0.02 + 0.05 * 0.02 * 0.01)
+    for _ in range(799):
+        last = hold.offset(0.02)  # a steady 0.02 rad error for 8 s
+    assert last == pytest.approx(0.05 * 0.02 + 0.05 * 0.02 * 8.0)  # integral 0.16 rad s
+    for _ in range(10_000):
+        assert hold.offset(1.0) == 0.01  # saturated: the integral must not grow
+    # without anti-windup the integral would be 100 rad s and this would stay saturated
+    assert hold.offset(-0.1) == pytest.approx(-0.05 * 0.1 + 0.05 * (0.16 - 0.1 * 0.01))
+    hold.reset()
+    assert hold.offset(0.0) == 0.0

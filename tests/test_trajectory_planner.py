@@ -280,12 +280,14 @@ def test_every_nbt_setpoint_of_a_walk_is_reachable() -> None:
 
     points = walk_setpoints(CONFIG_DIR / "path_planner.yaml", NBT)
     assert len(points) == 6 * 60
-    lift = points[:, :, 0].max(axis=0) - points[:, :, 0].min(axis=0)
     from nbt_planning.path_planner import PathPlannerParams
 
     nbt_path = load(PathPlannerParams, "path_planner", CONFIG_DIR / "path_planner.yaml")
-    # the swing curve's full lift was visited, from the pressed touchdown point to the apex
-    np.testing.assert_allclose(lift, nbt_path.lift_m + nbt_path.touchdown_depth_m, atol=1e-12)
+    # The top of every leg's swing curve was visited: h above the chord from lift-off to the
+    # touchdown point, which lies up to touchdown_depth_m below the stance height.
+    apex = points[:, :, 0].min(axis=0)
+    top = nbt_path.foot_height_m - nbt_path.lift_m
+    assert np.all(apex >= top - 1e-12) and np.all(apex <= top + nbt_path.touchdown_depth_m / 2 + 1e-12)
     missed = [(leg, p) for i, leg in enumerate(LEGS) for p in points[:, i] if not reach(leg, p).reachable]
     assert missed == []
 

@@ -14,11 +14,13 @@ of {1} (x forward, y left, z up, right-handed: theta_x > 0 lowers the right side
   once the body is level again after a stop; 0 otherwise.
 - ``theta_D`` from the foot geometry at the phase shift (eq. 16.10-16.11):
   :func:`theta_d_from_geometry`.
-- NBT addition, heading hold: the thesis walks a straight line along x of {0} (ch. 9) but has
-  no yaw feedback; a real (and simulated) trot turns slowly. Each swinging foot's target moves
-  ``heading_gain * theta_N,m,z`` forward on the left and backward on the right (or the reverse),
-  so the next stance sweeps a longer stride on the side that turns the body back to
-  theta_N,r,z = 0 (docs/thesis_deviations.md).
+- NBT addition, heading hold (:mod:`nbt_steering.heading`): the thesis walks a straight line
+  along x of {0} (ch. 9) but has no yaw feedback; a real (and simulated) trot turns slowly. A PI
+  law on theta_N,m,z moves each swinging foot's target forward on the left and backward on the
+  right (or the reverse), so the next stance sweeps a longer stride on the side that turns the
+  body back to theta_N,r,z = 0 (docs/thesis_deviations.md).
+- NBT addition, reachability (ch. 20): a corrected P_B out of the leg's reach is replaced by
+  the nearest reachable point, explicitly: ``SteeringOutput.unreachable`` names the legs.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from nbt_common import LEG_PAIRS, LEGS
 from nbt_common.params import param
 from nbt_model.frames import thesis_to_rep
 from nbt_model.geometry import DESCRIPTION
+from nbt_model.reachability import reach
+from nbt_steering.heading import HeadingHold
 
 __all__ = [
     "A_B_NONE",
@@ -98,23 +102,41 @@ class SteeringParams:
         max=0.2,
         ref="eq. 16.13",
     )
+    t_s: float = param(0.01, "control period; shared with the other control nodes", unit="s", min=1e-4,
+                       max=1.0, ref="ch. 18")
     heading_gain: float = param(
         0.05,
-        "NBT heading hold: swing-end y offset per rad of yaw theta_N,m,z (left feet forward and "
-        "right feet back for a left turn); 0 is the thesis' controller",
+        "NBT heading hold, proportional: swing-end y offset per rad of yaw theta_N,m,z (left feet "
+        "forward and right feet back for a left turn); 0 with heading_integral_gain 0 is the "
+        "thesis' controller",
         unit="m/rad",
         min=0.0,
         max=0.5,
         ref="NBT, not in the thesis (ch. 9: {0} follows a straight line)",
     )
+    heading_integral_gain: float = param(
+        0.05,
+        "NBT heading hold, integral: offset per rad s of accumulated yaw (removes the steady "
+        "turn the proportional term leaves)",
+        unit="m/(rad s)",
+        min=0.0,
+        max=1.0,
+        ref="NBT",
+    )
     heading_max_offset: float = param(
         0.01,
-        "saturation of the heading-hold offset (keeps the corrected targets inside the legs' "
+        "saturation of the heading-hold offset (keeps the corrected targets near the legs' "
         "reach after a large turn, e.g. a push)",
         unit="m",
         min=0.0,
         max=0.05,
         ref="NBT",
+    )
+    check_reach: bool = param(
+        True,
+        "replace a corrected P_B that is out of the leg's reach by the nearest reachable point "
+        "(the thesis' own proposal, ch. 20); false: hand it on as the thesis' controller does",
+        ref="ch. 20",
     )
     theta_level: float = param(
         0.01,
@@ -141,6 +163,8 @@ class SteeringOutput:
     """Outputs of the steering controller (ch. 7, Fig. 16.1).
 
     ``saturated`` is True when |R_B| exceeded 1 and P_B was held at P_M (A_B is 1 then).
+    ``unreachable`` names the legs whose corrected target was out of reach and was replaced by
+    the nearest reachable point (``check_reach``).
     """
 
     p_b: np.ndarray
@@ -149,6 +173,7 @@ class SteeringOutput:
     a_b: int
     r_b: float
     saturated: bool
+    unreachable: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -250,11 +275,14 @@ class Steering:
         self.params = params
         self._p_m_opp = params.p_m_opp_array
         self._p_m_sid_z = np.asarray(params.p_m_sid_z, dtype=float)
+        self._heading = HeadingHold(params.heading_gain, params.heading_integral_gain,
+                                    params.heading_max_offset, params.t_s)
         self._stopped = False
 
     def reset(self) -> None:
-        """Forget a stop in progress."""
+        """Forget a stop in progress and the heading integral."""
         self._stopped = False
+        self._heading.reset()
 
     def max_positions(self, theta_d_x: float) -> tuple[np.ndarray, np.ndarray]:
         """(P_M,opp, P_M,sid) as (4, 3) arrays in {xx0} [m] for threshold ``theta_d_x`` (eq. 16.7, 16.13)."""
@@ -284,14 +312,19 @@ class Steering:
         falling_left = r_b > 0.0  # theta_x < 0: the left side goes down
         p_m_opp, p_m_sid = self.max_positions(theta_d[0])
         p_b = p_p.copy()
-        heading_offset = float(np.clip(self.params.heading_gain * theta_nm[2],
-                                       -self.params.heading_max_offset, self.params.heading_max_offset))
+        heading_offset = self._heading.offset(float(theta_nm[2]))
+        unreachable = []
         for leg in swing_legs(f_d):
             i = LEGS.index(leg)
             p_m = p_m_sid[i] if _left(leg) == falling_left else p_m_opp[i]
             p_b[i] = p_p[i] + (p_m - p_p[i]) * ratio  # eq. 16.3-16.4
             # Heading hold: y of {xx0} points backward, so a left foot lands further forward.
             p_b[i, 1] += -heading_offset if _left(leg) else heading_offset
+            if self.params.check_reach:  # ch. 20: validate reachability before the IK
+                target = reach(leg, p_b[i])
+                if not target.reachable:
+                    p_b[i] = target.nearest
+                    unreachable.append(leg)
 
         exceeded = bool(np.any(np.abs(theta_nm[:2]) > theta_d[:2]))
         level = bool(np.all(np.abs(theta_nm[:2]) <= self.params.theta_level))
@@ -304,4 +337,5 @@ class Steering:
                 self._stopped = False
         else:
             a_b = A_B_NONE
-        return SteeringOutput(p_b=p_b, t_db=float(t_dp), t_b=float(t_p), a_b=a_b, r_b=float(r_b), saturated=saturated)
+        return SteeringOutput(p_b=p_b, t_db=float(t_dp), t_b=float(t_p), a_b=a_b, r_b=float(r_b),
+                              saturated=saturated, unreachable=tuple(unreachable))

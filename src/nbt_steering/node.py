@@ -56,6 +56,9 @@ class SteeringNode(Node):
             t_p = max(0, tick.stamp_ns - p_p.stamp_ns) / 1e9
             out = self.core.step(p_p=p_p.positions, t_dp=p_p.duration_s, t_p=t_p, theta_nm=v["theta"],
                                  theta_d=v["theta_d"], f_d=v["f_d"])
+            if out.unreachable:
+                self.reject("UnreachableTarget", f"P_B of {', '.join(out.unreachable)} out of reach: "
+                            "the nearest reachable point is sent instead")
             msgs = (encode_feet_cdr(out.p_b, p_p.stamp_ns, out.t_db),
                     messages.encode_uint8(out.a_b, A_B_VALUES, "A_B"))
         except ValueError as exc:  # the core refused the inputs: repeat the last outputs

@@ -31,7 +31,7 @@ from nbt_planning.path_planner import PathPlanner, tick_time
 from nbt_planning.trajectory_planner import TrajectoryPlanner
 from nbt_sim_bridge.node import SimBridgeParams
 from nbt_sim_bridge.physics import PhysicsWorld
-from nbt_sim_thesis.engine import SimConfig, _joint_angles, load_config, simulate
+from nbt_sim_thesis.engine import SimConfig, load_config, servo_joint_angles, simulate
 from nbt_steering.core import Steering, foot_in_body_frame
 from nbt_supervisor.core import Supervisor
 
@@ -52,7 +52,7 @@ def physics_run(cfg: SimConfig, duration: float) -> dict[str, np.ndarray]:
     steering, trajectory = Steering(cfg.steering), TrajectoryPlanner(cfg.trajectory_planner)
     stand = planner.step(0.0, a_d=0, v_d=0.0, f_d=0).p_p
     planner.reset()
-    q, _ = _joint_angles(stand, None)
+    q, _ = servo_joint_angles(stand, None)
     world = PhysicsWorld(time_step=bridge.physics_time_step_s, solver_iterations=bridge.solver_iterations,
                          position_gain_per_s=bridge.position_gain_per_s,
                          floor_lateral_friction=bridge.floor_lateral_friction)
@@ -77,7 +77,7 @@ def physics_run(cfg: SimConfig, duration: float) -> dict[str, np.ndarray]:
             steer = steering.step(p_p=plan.p_p, t_dp=plan.t_dp, t_p=plan.t_p, theta_nm=theta, theta_d=out.theta_d,
                                   f_d=f_d)
             setpoint = trajectory.step(t, f_d=f_d, p_b=steer.p_b, t_db=steer.t_db, t_b=steer.t_b, p_m=p_m)
-            q, _ = _joint_angles(setpoint.p_t, q)
+            q, _ = servo_joint_angles(setpoint.p_t, q)
             world.set_joint_targets(_pose(q))
             world.step(steps)
             p_m, theta, load_n = sense()

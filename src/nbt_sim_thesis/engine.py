@@ -39,7 +39,7 @@ from nbt_planning.trajectory_planner import TrajectoryPlanner, TrajectoryPlanner
 from nbt_steering.core import Steering, SteeringParams, swing_legs
 from nbt_supervisor.core import Supervisor, SupervisorParams
 
-__all__ = ["CONFIGS", "ThesisSimParams", "SimConfig", "SimResult", "load_config", "simulate"]
+__all__ = ["CONFIGS", "ThesisSimParams", "SimConfig", "SimResult", "load_config", "simulate", "servo_joint_angles"]
 
 CONFIGS = ("thesis", "nbt")
 _N_BODY_JOINTS = 4
@@ -207,7 +207,7 @@ def simulate(cfg: SimConfig, *, duration: float, noise: float = 0.0, seed: int =
 
     stand = planner.step(0.0, a_d=0, v_d=0.0, f_d=0).p_p
     planner.reset()
-    q, _ = _joint_angles(stand, None)
+    q, _ = servo_joint_angles(stand, None)
     q_m = q.copy()
     p_m = measured_foot_positions(q_m)
     theta = np.zeros(3)
@@ -221,7 +221,7 @@ def simulate(cfg: SimConfig, *, duration: float, noise: float = 0.0, seed: int =
         plan = planner.step(t, a_d=out.a_d, v_d=out.v_d, f_d=f_d)
         steer = steering.step(p_p=plan.p_p, t_dp=plan.t_dp, t_p=plan.t_p, theta_nm=theta, theta_d=out.theta_d, f_d=f_d)
         setpoint = trajectory.step(t, f_d=f_d, p_b=steer.p_b, t_db=steer.t_db, t_b=steer.t_b, p_m=p_m)
-        q, unreachable = _joint_angles(setpoint.p_t, q)
+        q, unreachable = servo_joint_angles(setpoint.p_t, q)
         q_m = q + rng.uniform(-noise, noise, size=q.shape) if noise > 0.0 else q.copy()
         p_m = measured_foot_positions(q_m)
         p_true = forward_all(q)
@@ -250,7 +250,7 @@ def simulate(cfg: SimConfig, *, duration: float, noise: float = 0.0, seed: int =
     return SimResult(**arrays, summary=summarize(arrays, cfg, supervisor.theta_d, noise=noise, seed=seed))
 
 
-def _joint_angles(p_t: np.ndarray, q_ref: np.ndarray | None) -> tuple[np.ndarray, bool]:
+def servo_joint_angles(p_t: np.ndarray, q_ref: np.ndarray | None) -> tuple[np.ndarray, bool]:
     """IK of P_T (4, 3); where a target is out of reach, the nearest reachable pose and True.
 
     The servos of the kinematic plant go as close as the working ranges allow (the thesis' IK

@@ -253,3 +253,13 @@ def test_heading_hold_integral_removes_a_steady_turn_and_does_not_wind_up() -> N
     assert hold.offset(-0.1) == pytest.approx(-0.05 * 0.1 + 0.05 * (0.16 - 0.1 * 0.01))
     hold.reset()
     assert hold.offset(0.0) == 0.0
+
+
+def test_nbt_opposite_side_targets_are_in_under_the_body() -> None:
+    """P_M,opp (eq. 16.7) moves the foot in under the body: theta2 < 0 on the left legs and
+    > 0 on the right legs (every {xx0} has z to the left), front and rear alike."""
+    from nbt_model.kinematics import inverse
+
+    for leg, p in zip(LEGS, NBT.p_m_opp_array):
+        theta2 = inverse(leg, p)[1]
+        assert (theta2 < 0.0) == leg.startswith("l"), (leg, theta2)

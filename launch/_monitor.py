@@ -50,7 +50,7 @@ class Monitor(Node):
         self.max_roll = self.max_pitch = 0.0
         self.falls = 0
         self._fallen = False
-        self.f_d: list[int] = []
+        self.f_d: list[int | None] = []
         self.states: list[str] = []
         self.commands = 0
         self.command_violations = 0
@@ -67,6 +67,18 @@ class Monitor(Node):
         if self.positions:
             self.previous_runs.append(self.positions)
         self.positions, self._fallen = [], False
+
+    @property
+    def run_tick_ns(self) -> int:
+        """The newest tick seen [ns], on the driver's time line of the current run."""
+        return max(0, self.sim_ns - self._offset_ns)
+
+    def resume_at(self, first_tick_ns: int) -> None:
+        """The control nodes restart at ``first_tick_ns`` (the simulation runs on): F_D of the
+        ticks in between was never published; they are kept as None so that the n-th F_D stays tick n."""
+        n = (self._offset_ns + first_tick_ns) // round(self.t_s * 1e9)
+        del self.f_d[n:]
+        self.f_d += [None] * (n - len(self.f_d))
 
     def _time_ns(self, msg) -> int:
         """Time of a stamped message on the monitor's time line (runs one after the other)."""
@@ -128,7 +140,7 @@ class Monitor(Node):
         out, start = [], None
         for k in range(1, len(self.f_d)):
             if self.f_d[k] != self.f_d[k - 1]:
-                if start is not None and self.f_d[k - 1] in (2, 3):
+                if start is not None and self.f_d[k - 1] in (2, 3) and self.f_d[k] is not None:
                     out.append((k - start) * self.t_s)
                 start = k
         return out

@@ -44,6 +44,7 @@ CONTROL_NODES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("steering", ("nbt_steering.node",)),
     ("trajectory_planner", ("nbt_planning.node", "trajectory_planner")),
 )
+CONTROL_NAMES = frozenset(name for name, _ in CONTROL_NODES)
 DRAIN_S = 1.0
 """Wall time [s] the monitor waits for the messages of the last tick."""
 DRIVER_NAMES = {SIM_BRIDGE: "sim_bridge", "nbt_sim_bridge.mock_driver": "mock_driver"}
@@ -68,7 +69,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="every node in one process on one executor (launch/_composed.py)")
     p.add_argument("--keep-going", action="store_true", help="a dead node is reported, the rest keeps running")
     p.add_argument("--respawn", action="store_true",
-                   help="when a node dies, restart the graph (a new simulation; the walk resumes through state A)")
+                   help="when a control node dies, restart the control nodes (the simulation runs on; the walk "
+                        "resumes through state A); when the driver dies, restart the graph with a new simulation")
     p.add_argument("--wall-timeout", type=float, default=None,
                    help="give up after this many wall seconds (default 60 + 20 x duration)")
     p.add_argument("--trajectory-out", type=Path, default=None, metavar="FILE.npy",
@@ -125,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         override_file = Path(tmp) / "overrides.yaml"
         override_file.write_text(yaml.safe_dump(overrides(args)))
         group = ProcessGroup(node_processes(args, override_file))
+        first_argv = {n.name: list(n.argv) for n in group.nodes}
         context = Context()
         rclpy.init(context=context)
         monitor = Monitor(context, t_s, args.duration)
@@ -154,14 +157,28 @@ def main(argv: list[str] | None = None) -> int:
                 dead = group.poll()
                 died += [n.name for n in dead]
                 if dead and args.respawn:
-                    # the whole graph restarts (see launch/_process.py); the simulation starts over
-                    print(f"[launch] respawn after {', '.join(n.name for n in dead)} died: restarting the graph",
-                          file=sys.stderr)
                     for node in dead:
                         node.respawns += 1
-                    group.interrupt([n for n in group.nodes if n.name != "recorder"])
-                    monitor.new_run()
-                    start_graph()
+                    names = ", ".join(n.name for n in dead)
+                    driver_died = args.composed or any(n.name not in CONTROL_NAMES for n in dead)
+                    if driver_died:  # the world is gone: the whole graph starts over with a new simulation
+                        print(f"[launch] respawn after {names} died: restarting the graph", file=sys.stderr)
+                        group.interrupt([n for n in group.nodes if n.name != "recorder"])
+                        monitor.new_run()
+                        start_graph()
+                    else:  # the driver and its world run on; the control nodes start together at one tick
+                        control = [n for n in group.nodes if n.name in CONTROL_NAMES]
+                        group.interrupt(control)
+                        drain_end = time.monotonic() + DRAIN_S  # what the old nodes sent reaches the monitor
+                        while time.monotonic() < drain_end:
+                            executor.spin_once(timeout_sec=0.05)
+                        first = monitor.run_tick_ns
+                        print(f"[launch] respawn after {names} died: restarting the control nodes at "
+                              f"t = {first / 1e9:.2f} s", file=sys.stderr)
+                        for node in control:
+                            node.argv = [*first_argv[node.name], "--first-tick-ns", str(first)]
+                        monitor.resume_at(first)
+                        group.start([n.name for n in control])
                 elif dead and not args.keep_going:
                     break
                 if time.monotonic() - started > wall_timeout:

@@ -10,6 +10,9 @@ Command line (before an optional ``--ros-args`` tail, which goes to rclpy)::
     --params-file PATH   ROS 2 params file; repeatable, later files override; default
                          config/<node_name>.yaml
     --use-sim-time {true,false}   follow /clock (default true)
+    --first-tick-ns N    the first control tick t_k [ns] to take part in; stamped inputs of
+                         earlier ticks (a restarted node's transient_local history) are dropped
+                         (default 0; launch/walk.py --respawn sets it, docs/interfaces.md)
 
 Invalid configuration: one line on stderr naming file, key and value, exit code 2, before any
 ROS resource is created. SIGINT and SIGTERM: clean shutdown, exit code 0.
@@ -41,7 +44,7 @@ from nbt_common.params import CONFIG_DIR, exit_on_config_error, load
 from nbt_common.topics import Topic
 
 __all__ = [
-    "NodeFactory", "RateLimitedLog", "TickedInputs", "publisher", "parse_args", "node_kwargs", "run",
+    "NodeFactory", "RateLimitedLog", "TickedInputs", "first_tick_ns", "publisher", "parse_args", "node_kwargs", "run",
     "stop_on_signals", "spin_nodes",
 ]
 
@@ -74,6 +77,8 @@ def parse_args(factory: NodeFactory, argv: Sequence[str] | None) -> tuple[argpar
     parser.add_argument("--params-file", action="append", type=Path, default=None,
                         help=f"ROS 2 params file (repeatable; default config/{factory.NODE_NAME}.yaml)")
     parser.add_argument("--use-sim-time", type=_bool, default=True, help="follow /clock")
+    parser.add_argument("--first-tick-ns", type=int, default=0, metavar="N",
+                        help="drop stamped inputs of ticks before t = N ns (a restart mid-run)")
     add = getattr(factory, "add_arguments", None)
     if add is not None:
         add(parser)
@@ -96,6 +101,11 @@ def node_kwargs(factory: NodeFactory, context: Context, options: argparse.Namesp
         context=context,
         parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, options.use_sim_time)],
     )
+
+
+def first_tick_ns(options: argparse.Namespace) -> int:
+    """The node's first control tick [ns] (``--first-tick-ns``; 0 when built without it)."""
+    return getattr(options, "first_tick_ns", 0)
 
 
 def make_executor(context: Context) -> Any:
@@ -199,7 +209,9 @@ class TickedInputs:
     (``on_skip(stamp_ns)``) when there is none yet. Rejections are logged through ``reject``.
     Stamped topics (``topic.stamped``) pair by ``header.stamp`` as well as by order. Inputs
     named in ``raw`` are subscribed with ``raw=True``: ``decode`` gets the CDR bytes (the fast
-    foot-signal codec, nbt_common.feet_cdr).
+    foot-signal codec, nbt_common.feet_cdr). Stamped messages older than ``first_tick_ns`` are
+    dropped before pairing (counted in :attr:`history_dropped`): a node restarted mid-run starts at
+    the tick its restarted peers start at, and its peers' older history never enters a FIFO.
     """
 
     def __init__(
@@ -212,8 +224,11 @@ class TickedInputs:
         seeds: dict[str, Any] | None = None,
         on_skip: Callable[[int | None], None] | None = None,
         raw: Collection[str] = (),
+        first_tick_ns: int = 0,
     ) -> None:
         stamped = [name for name, (topic, _) in inputs.items() if topic.stamped]
+        self.first_tick_ns = first_tick_ns
+        self.history_dropped = 0
         self.sync = TickSync(inputs, stamped=stamped, seeds=seeds)
         self._on_tick, self._on_skip, self._reject = on_tick, on_skip, reject
         self._last_valid: dict[str, Any] = dict(seeds or {})
@@ -234,6 +249,9 @@ class TickedInputs:
             if topic.stamped:
                 stamp = stamp_of(msg) if raw else stamp_to_ns(msg.header.stamp)
                 if stamp is None:  # too short to hold a stamp: cannot be paired at all
+                    return
+                if stamp < self.first_tick_ns:  # before this node's first tick (a restart)
+                    self.history_dropped += 1
                     return
             self.sync.push(name, value, stamp)
             self._drain()

@@ -32,7 +32,7 @@ from rclpy.node import Node
 from nbt_common import LEG_PAIRS, LEGS, messages, topics
 from nbt_common.feet_cdr import decode_feet_cdr, encode_feet_cdr
 from nbt_common.lockstep import Tick
-from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.params import param
 from nbt_common.ros_params import declare_parameter_set
 from nbt_model.geometry import DESCRIPTION, LEG_JOINT_NAMES
@@ -101,8 +101,9 @@ class ModelNode(Node):
             "joints": (topics.JOINT_STATES, lambda m: messages.decode_joints(
                 m, LEG_JOINT_NAMES, "/joint_states", optional=BODY_JOINT_NAMES).position.reshape(4, 3)),
             "imu": (topics.IMU, messages.decode_imu),
-        }, self._sensor_tick, self.reject)
-        self.commands = TickedInputs(self, command_inputs, self._command_tick, self.reject, raw=("p_t",))
+        }, self._sensor_tick, self.reject, first_tick_ns=first_tick_ns(options))
+        self.commands = TickedInputs(self, command_inputs, self._command_tick, self.reject, raw=("p_t",),
+                                     first_tick_ns=first_tick_ns(options))
 
     def _sensor_tick(self, tick: Tick) -> None:
         q_m = tick.values["joints"]

@@ -23,7 +23,7 @@ from rclpy.node import Node
 from nbt_common import messages, topics
 from nbt_common.feet_cdr import decode_feet_cdr, encode_feet_cdr
 from nbt_common.lockstep import Tick
-from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
 from nbt_planning.path_planner import PathPlanner, PathPlannerParams
 from nbt_planning.signals import F_D_VALUES
@@ -52,7 +52,7 @@ class PathPlannerNode(Node):
             "v_d": (topics.V_D, lambda m: messages.decode_float(m, "V_D")),
             "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
             "tick": (topics.BODY_ANGLE, lambda m: None),
-        }, self._tick, self.reject)
+        }, self._tick, self.reject, first_tick_ns=first_tick_ns(options))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values
@@ -87,7 +87,7 @@ class TrajectoryPlannerNode(Node):
             "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
             "p_b": (topics.P_B, lambda m: decode_feet_cdr(m, "P_B")),
             "p_m": (topics.P_M, lambda m: decode_feet_cdr(m, "P_m").positions),
-        }, self._tick, self.reject, raw=("p_b", "p_m"))
+        }, self._tick, self.reject, raw=("p_b", "p_m"), first_tick_ns=first_tick_ns(options))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values

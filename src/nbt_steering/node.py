@@ -17,7 +17,7 @@ from rclpy.node import Node
 from nbt_common import messages, topics
 from nbt_common.feet_cdr import decode_feet_cdr, encode_feet_cdr
 from nbt_common.lockstep import Tick
-from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
 from nbt_planning.signals import F_D_VALUES
 from nbt_steering.core import A_B_NONE, A_B_START_WALK, A_B_STOP_WALK, Steering, SteeringParams
@@ -46,7 +46,7 @@ class SteeringNode(Node):
             "theta_d": (topics.THETA_D, lambda m: messages.decode_vector3(m, "theta_D")),
             "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
             "theta": (topics.BODY_ANGLE, lambda m: messages.decode_body_angle(m)[1]),
-        }, self._tick, self.reject, raw=("p_p",))
+        }, self._tick, self.reject, raw=("p_p",), first_tick_ns=first_tick_ns(options))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values

@@ -19,7 +19,7 @@ from rclpy.node import Node
 from nbt_common import LEGS, messages, topics
 from nbt_common.feet_cdr import decode_feet_cdr
 from nbt_common.lockstep import Tick
-from nbt_common.node_runtime import RateLimitedLog, TickedInputs, node_kwargs, publisher, run
+from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
 from nbt_steering.core import A_B_NONE
 from nbt_supervisor.core import STATES, Supervisor, SupervisorParams
@@ -58,7 +58,8 @@ class SupervisorNode(Node):
         for leg in LEGS:
             inputs[f"load_{leg}"] = (topics.FOOT_LOAD[leg], lambda m: messages.decode_foot_load(m)[1])
         self.inputs = TickedInputs(self, inputs, self._tick, self.reject,
-                                   seeds={"a_b": A_B_NONE, "p_b": _FEEDBACK_SEED}, raw=("p_m", "p_b"))
+                                   seeds={"a_b": A_B_NONE, "p_b": _FEEDBACK_SEED}, raw=("p_m", "p_b"),
+                                   first_tick_ns=first_tick_ns(options))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values

@@ -112,7 +112,9 @@ class Gait:
 THESIS_GAIT = Gait(height=0.1180, y_swing_end=-0.0717, y_stand_end=0.0200, lift=0.0100, lateral=0.0152)
 """Eq. 16.8, 16.9 with the 0.01 m lift of ch. 15."""
 PROPOSED_GAIT = Gait(height=0.1350, y_swing_end=-0.0717, y_stand_end=0.0200, lift=0.0100, lateral=0.0152)
-"""NBT's proposal: the thesis' stride, lift and width with the feet 0.135 m below the shoulders."""
+"""The model's proposal: the thesis' stride, lift and width with the feet 0.135 m below the
+shoulders. Walking in physics widened the feet to 0.04 m and presses the touchdown 2 mm
+(config/path_planner.yaml; that gait's reachability is checked in tests/test_trajectory_planner.py)."""
 _PATH_SAMPLES = 201
 """Points per phase (swing, stance) at which a gait is checked."""
 
@@ -228,7 +230,7 @@ def gait_report(description: RobotDescription = DESCRIPTION) -> str:
     """The thesis gait against the proposal: misses, joint margins, reachable height window."""
     names = ("theta1", "theta2", "theta3")
     lines = ["Gait check (every point of swing curve and stance line, 201 samples each)"]
-    for label, gait in (("thesis eq. 16.8/16.9", THESIS_GAIT), ("NBT proposal", PROPOSED_GAIT)):
+    for label, gait in (("thesis eq. 16.8/16.9", THESIS_GAIT), ("NBT kinematic proposal", PROPOSED_GAIT)):
         lines.append(
             f"{label}: height {gait.height:.4f} m, y {gait.y_swing_end:+.4f} .. {gait.y_stand_end:+.4f} m "
             f"(stride {gait.stride:.4f} m), lift {gait.lift:.4f} m, lateral +-{gait.lateral:.4f} m"
@@ -250,3 +252,13 @@ def gait_report(description: RobotDescription = DESCRIPTION) -> str:
 def full_report(description: RobotDescription = DESCRIPTION) -> str:
     """Everything above, separated by blank lines."""
     return "\n\n".join((table_10_1_report(description), targets_report(description), gait_report(description)))
+
+
+def main() -> int:
+    """``python -m nbt_model.report``: print :func:`full_report`."""
+    print(full_report())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import json
 import sys
-import time
-from collections.abc import Callable
 
 import numpy as np
+
+from _timing import median_us
 
 from nbt_common import LEGS
 from nbt_model import kinematics
@@ -27,15 +27,6 @@ from nbt_sim_bridge.physics import PhysicsWorld
 
 STAND_DEPTH_M = 0.135
 RATE_HZ = 240
-
-
-def _median_us(call: Callable[[], object], n: int) -> float:
-    samples = np.empty(n)
-    for i in range(n):
-        start = time.perf_counter()
-        call()
-        samples[i] = time.perf_counter() - start
-    return float(np.median(samples) * 1e6)
 
 
 def stand_pose() -> dict[str, float]:
@@ -53,10 +44,10 @@ def dynamics_timings(n: int = 5_000) -> dict[str, float]:
     cm = dyn.centre_of_mass(q)
     weight = dyn.total_mass * dyn.gravity
     return {
-        "centre_of_mass_us": _median_us(lambda: dyn.centre_of_mass(q), n),
-        "leg_torques_4legs_us": _median_us(lambda: [dyn.leg_torques(leg, q) for leg in LEGS], n),
-        "stance_torques_us": _median_us(lambda: dyn.stance_torques(LEGS, q), n),
-        "weight_split_4legs_us": _median_us(lambda: weight_split(LEGS, cm, feet, weight), n),
+        "centre_of_mass_us": median_us(lambda: dyn.centre_of_mass(q), n),
+        "leg_torques_4legs_us": median_us(lambda: [dyn.leg_torques(leg, q) for leg in LEGS], n),
+        "stance_torques_us": median_us(lambda: dyn.stance_torques(LEGS, q), n),
+        "weight_split_4legs_us": median_us(lambda: weight_split(LEGS, cm, feet, weight), n),
     }
 
 
@@ -73,12 +64,12 @@ def physics_timings(n: int = 2_000) -> dict[str, float]:
             world.imu()
             world.foot_contact_forces()
 
-        step_us = _median_us(world.step, n)
+        step_us = median_us(world.step, n)
         return {
             "physics_step_us": step_us,
             "physics_realtime_factor_240hz": 1e6 / RATE_HZ / step_us,
-            "physics_sensors_us": _median_us(sense, n // 4),
-            "physics_command_us": _median_us(lambda: world.set_joint_targets(pose), n // 4),
+            "physics_sensors_us": median_us(sense, n // 4),
+            "physics_command_us": median_us(lambda: world.set_joint_targets(pose), n // 4),
         }
 
 

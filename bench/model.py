@@ -18,11 +18,12 @@ from __future__ import annotations
 import importlib.util
 import json
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+
+from _timing import median_us
 
 from nbt_common import LEGS
 from nbt_model import kinematics
@@ -37,15 +38,6 @@ DLS_MAX_STEP_RAD = 0.2
 """Largest joint step per iteration (the usual DLS step clamp)."""
 DLS_TOLERANCE_M = 1e-12
 DLS_MAX_ITERATIONS = 200
-
-
-def _median_us(call: Callable[[], object], n: int) -> float:
-    samples = np.empty(n)
-    for i in range(n):
-        start = time.perf_counter()
-        call()
-        samples[i] = time.perf_counter() - start
-    return float(np.median(samples) * 1e6)
 
 
 def _cycle(items: list) -> Callable[[], object]:  # type: ignore[type-arg]
@@ -87,20 +79,20 @@ def kinematics_timings(n: int = 5_000) -> dict[str, float]:
         np.max(np.abs(kinematics.forward_all(numeric_inverse_all(p)[0]) - p)) < 1e-9 for p in targets
     )
     iterations = [numeric_inverse_all(p)[1] for p in targets]
-    ik_us = _median_us(lambda: kinematics.inverse_all(next_targets()), n)
-    numeric_us = _median_us(lambda: numeric_inverse_all(next_targets()), max(n // 10, 100))
+    ik_us = median_us(lambda: kinematics.inverse_all(next_targets()), n)
+    numeric_us = median_us(lambda: numeric_inverse_all(next_targets()), max(n // 10, 100))
     unreachable = np.array([0.1080, -0.0259, 0.0152])  # the thesis' swing apex on LF (erratum 7)
     return {
-        "fk_4legs_us": _median_us(lambda: kinematics.forward_all(next_angles()), n),
+        "fk_4legs_us": median_us(lambda: kinematics.forward_all(next_angles()), n),
         "ik_4legs_us": ik_us,
         "ik_numeric_4legs_us": numeric_us,
         "ik_speedup": numeric_us / ik_us,
         "ik_numeric_converged_fraction": converged / len(targets),
         "ik_numeric_median_iterations": float(np.median(iterations)),
-        "jacobian_4legs_us": _median_us(
+        "jacobian_4legs_us": median_us(
             lambda: [kinematics.jacobian(leg, q) for leg, q in zip(LEGS, next_angles())], n
         ),
-        "reach_unreachable_us": _median_us(lambda: reach("lf", unreachable), max(n // 50, 20)),
+        "reach_unreachable_us": median_us(lambda: reach("lf", unreachable), max(n // 50, 20)),
     }
 
 

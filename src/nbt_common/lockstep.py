@@ -12,6 +12,10 @@ Inputs whose ``header.stamp`` identifies the tick carry a stamp: when the heads'
 :attr:`TickSync.resyncs`, and pairing continues from the newest stamp. A FIFO that exceeds its
 depth drops its oldest element, counted in :attr:`TickSync.overflows`.
 
+Stale inputs: :meth:`TickSync.pop_stale` gives up waiting for stamped inputs that have fallen a
+given number of ticks behind the others (a sensor stream that stopped) and returns the tick
+without them. Unstamped inputs are never given up: pairing them by order cannot skip a tick.
+
 See docs/interfaces.md, "Lockstep tick protocol".
 """
 
@@ -36,6 +40,8 @@ class Tick:
     stamp_ns: int | None
     """t_k from the stamped inputs (None when the node has none)."""
     values: Mapping[str, Any]
+    stale: frozenset[str] = frozenset()
+    """Stamped inputs missing from this tick (:meth:`TickSync.pop_stale`); absent from ``values``."""
 
 
 @dataclass
@@ -108,6 +114,18 @@ class TickSync:
         stamps = {items[n].stamp_ns for n in self._stamped}
         stamp = stamps.pop() if stamps else None
         return Tick(stamp, {n: item.value for n, item in items.items()})
+
+    def pop_stale(self, lag_ticks: int) -> Tick | None:
+        """The oldest tick without its missing inputs, when only stamped inputs are missing and
+        another stamped input holds at least ``lag_ticks`` ticks; None otherwise (wait, or :meth:`pop`)."""
+        self._align()
+        missing = frozenset(n for n in self._names if not self._queues[n])
+        waiting = [len(self._queues[n]) for n in self._stamped if n not in missing]
+        if not missing or missing - self._stamped or not waiting or max(waiting) < lag_ticks:
+            return None
+        items = {n: self._queues[n].popleft() for n in self._names if n not in missing}
+        stamps = {items[n].stamp_ns for n in self._stamped if n in items}
+        return Tick(stamps.pop() if stamps else None, {n: item.value for n, item in items.items()}, missing)
 
     def _align(self) -> None:
         """Drop stamped heads older than the newest stamped head (lost or late messages)."""

@@ -212,6 +212,9 @@ class TickedInputs:
     foot-signal codec, nbt_common.feet_cdr). Stamped messages older than ``first_tick_ns`` are
     dropped before pairing (counted in :attr:`history_dropped`): a node restarted mid-run starts at
     the tick its restarted peers start at, and its peers' older history never enters a FIFO.
+    With ``stale_after_ticks``, a stamped input that has fallen that many ticks behind the others
+    is given up for the waiting ticks (:meth:`TickSync.pop_stale`): ``on_tick`` gets them with
+    the input's last valid value (if any) and its name in ``Tick.stale``.
     """
 
     def __init__(
@@ -225,9 +228,11 @@ class TickedInputs:
         on_skip: Callable[[int | None], None] | None = None,
         raw: Collection[str] = (),
         first_tick_ns: int = 0,
+        stale_after_ticks: int | None = None,
     ) -> None:
         stamped = [name for name, (topic, _) in inputs.items() if topic.stamped]
         self.first_tick_ns = first_tick_ns
+        self.stale_after_ticks = stale_after_ticks
         self.history_dropped = 0
         self.sync = TickSync(inputs, stamped=stamped, seeds=seeds)
         self._on_tick, self._on_skip, self._reject = on_tick, on_skip, reject
@@ -257,9 +262,16 @@ class TickedInputs:
             self._drain()
         return receive
 
+    def _next(self) -> Tick | None:
+        tick = self.sync.pop()
+        if tick is None and self.stale_after_ticks is not None:
+            tick = self.sync.pop_stale(self.stale_after_ticks)
+        return tick
+
     def _drain(self) -> None:
-        while (tick := self.sync.pop()) is not None:
+        while (tick := self._next()) is not None:
             values = dict(tick.values)
+            values.update((n, self._last_valid[n]) for n in tick.stale if n in self._last_valid)
             complete = True
             for name, value in values.items():
                 if value is _INVALID:
@@ -270,6 +282,6 @@ class TickedInputs:
                 else:
                     self._last_valid[name] = value
             if complete:
-                self._on_tick(Tick(tick.stamp_ns, values))
+                self._on_tick(Tick(tick.stamp_ns, values, tick.stale))
             elif self._on_skip is not None:
                 self._on_skip(tick.stamp_ns)

@@ -80,6 +80,11 @@ class SupervisorParams:
         1.0, "foot load from which a foot counts as standing (a quarter of the weight is 3.3 N)",
         unit="N", min=0.0, max=20.0, ref="ch. 17, ch. 20",
     )
+    input_timeout_s: float = param(
+        0.1, "node: a stamped input (body angle, P_m, a foot load) this far (sim time) behind the others is "
+        "stale: the walk stops (state A, F_D 0) until it is fresh again (docs/interfaces.md)", unit="s",
+        min=0.0, max=60.0,
+    )
     theta_d_moved_foot: tuple[float, ...] = param(
         [0.1256, -0.0450, -0.0895], "LF foot moved in under the body for theta_D, {LF0}",
         unit="m", length=3, ref="eq. 16.7a, ch. 16 example",
@@ -139,6 +144,12 @@ class Supervisor:
         """Back to state A, standing, walk not yet started."""
         self.state = "A"
         self._lifting = False
+
+    def stop(self) -> SupervisorOutput:
+        """Stop the walk (the node's inputs went stale): back to state A, standing (A_D 0, F_D 0);
+        the next :meth:`step` starts the walk again through shift 1 when ``walk`` is set."""
+        self.reset()
+        return self._output(())
 
     def _f_d(self) -> int:
         if self.state == "A":

@@ -4,6 +4,13 @@ Per tick k (lockstep, docs/interfaces.md): inputs theta_N,m and P_m of tick k, t
 loads of tick k, and the feedback A_B, P_B (t_dB, t_B) of tick k-1 (FIFOs pre-seeded: A_B = 0,
 P_B = P_m, t_dB = t_B = 0 at tick 0). Outputs, exactly once per tick: A_D, V_D, F_D, theta_D;
 the state A-F on change (latched).
+
+Stale inputs: a stamped input (theta_N,m, P_m, a foot load) that falls ``input_timeout_s`` of
+sim time behind the other inputs is given up for the waiting ticks; for those ticks the
+supervisor stops the walk (back to state A: A_D 0, F_D 0 stand) and logs it, rate-limited. When
+the input is fresh again the walk restarts through state A. A_B and P_B (feedback, paired by
+order) cannot be given up: without them no tick completes (a dead steering node; the driver's
+watchdog holds the stand pose).
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
 from nbt_steering.core import A_B_NONE
-from nbt_supervisor.core import STATES, Supervisor, SupervisorParams
+from nbt_supervisor.core import STATES, Supervisor, SupervisorOutput, SupervisorParams
 
 __all__ = ["SupervisorNode", "main"]
 
@@ -59,11 +66,18 @@ class SupervisorNode(Node):
             inputs[f"load_{leg}"] = (topics.FOOT_LOAD[leg], lambda m: messages.decode_foot_load(m)[1])
         self.inputs = TickedInputs(self, inputs, self._tick, self.reject,
                                    seeds={"a_b": A_B_NONE, "p_b": _FEEDBACK_SEED}, raw=("p_m", "p_b"),
-                                   first_tick_ns=first_tick_ns(options))
+                                   first_tick_ns=first_tick_ns(options),
+                                   stale_after_ticks=max(1, round(params.input_timeout_s / params.t_s)))
 
     def _tick(self, tick: Tick) -> None:
         v = tick.values
         assert tick.stamp_ns is not None
+        if tick.stale:
+            self.reject("stale_input", f"no {', '.join(sorted(tick.stale))} for t = {tick.stamp_ns / 1e9:.2f} s: "
+                                       "walk stopped")
+            self._last = self.core.stop()
+            self._publish(self._last, tick.stamp_ns)
+            return
         p_b = v["p_b"]
         if p_b is _FEEDBACK_SEED:
             p_b_arr, t_db, t_b = v["p_m"], 0.0, 0.0
@@ -80,6 +94,9 @@ class SupervisorNode(Node):
             if out is None:
                 return
         self._last = out
+        self._publish(out, tick.stamp_ns)
+
+    def _publish(self, out: SupervisorOutput, stamp_ns: int) -> None:
         self._pub[topics.A_D.name].publish(messages.encode_uint8(out.a_d, A_D_VALUES, "A_D"))
         self._pub[topics.V_D.name].publish(messages.encode_float(out.v_d, "V_D"))
         self._pub[topics.F_D.name].publish(messages.encode_uint8(out.f_d, F_D_VALUES, "F_D"))
@@ -87,7 +104,7 @@ class SupervisorNode(Node):
         if out.state != self._state:
             assert out.state in STATES
             if out.state in "AF" or self._state in (None, "A", "F"):  # not the B-E walk cycle
-                self.get_logger().info(f"state {self._state or '-'} -> {out.state} at t = {tick.stamp_ns / 1e9:.2f} s")
+                self.get_logger().info(f"state {self._state or '-'} -> {out.state} at t = {stamp_ns / 1e9:.2f} s")
             self._state = out.state
             self._pub[topics.SUPERVISOR_STATE.name].publish(messages.encode_string(out.state))
 

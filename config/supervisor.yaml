@@ -8,6 +8,7 @@ supervisor:
     e_d_resolution: 0.0061    # eq. 17.1
     e_d_leg_length: 0.1632    # eq. 17.1, l1 + l2 + l3 of config/nbt_description.yaml
     load_threshold: 1.0       # N; a quarter of the weight is 3.3 N
+    input_timeout_s: 0.1      # s sim; a body angle, P_m or foot load this far behind the rest stops the walk (NBT)
     # theta_D by eq. 16.10-16.11 for NBT's gait: LF at NBT's P_M,opp (config/steering.yaml),
     # RF and LR at NBT's stand end (config/path_planner.yaml: x 0.135, y 0.02, |z| 0.04)
     theta_d_moved_foot: [0.1300, -0.0450, -0.0850]

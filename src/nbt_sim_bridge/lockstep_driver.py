@@ -8,7 +8,9 @@ ros2_control split of read/write hardware behind one loop) and:
   for /nbt/joint_commands stamped t_k, applies it and steps the plant to t_{k+1}. Commands with
   another stamp are dropped. A missed wall deadline (``lockstep_deadline_s``; the first tick
   waits ``startup_timeout_s`` for the graph to come up) steps without a new command.
-- realtime: steps on a wall timer every t_s with the newest valid command.
+- realtime: steps on a wall timer every t_s with the newest valid command. A tick whose own
+  command (stamped t_k) has not arrived when the timer fires is a missed deadline (counted once
+  the graph has sent its first command).
 
 Watchdog: when no valid command arrived for ``command_timeout_s`` (sim time in lockstep, wall
 time in realtime) the plant holds the stand pose until commands return. Invalid commands
@@ -140,6 +142,7 @@ class DriverNode(Node):
         self._last_valid_ns: int | None = None  # sim time of the last valid command
         self._last_valid_wall = -float("inf")
         self._latest: Command | None = None
+        self._latest_stamp: int | None = None  # realtime: stamp of the newest command for its own tick
         self._standing = False
         self._published_at = 0.0
         self.latencies_s: list[float] = []
@@ -220,6 +223,9 @@ class DriverNode(Node):
             command = self._decode(msg)
             if command is not None:
                 self._latest, self._last_valid_wall = command, time.monotonic()
+                if stamp == self.t_k_ns:
+                    self._latest_stamp = stamp
+                    self.latencies_s.append(time.perf_counter() - self._published_at)
             return
         if not self._started or stamp != self.t_k_ns:
             self.stale_commands += 1
@@ -261,6 +267,8 @@ class DriverNode(Node):
         self._deadline = time.monotonic() + self.params.lockstep_deadline_s
 
     def _realtime_tick(self) -> None:
+        if self._latest_stamp is not None and self._latest_stamp != self.t_k_ns:
+            self.missed_deadlines += 1  # this tick's command is late: the newest one is applied
         fresh = time.monotonic() - self._last_valid_wall <= self.params.command_timeout_s
         if fresh:
             self._apply(self._latest)
@@ -273,6 +281,6 @@ class DriverNode(Node):
         self.get_logger().info(
             f"stopped at t = {self.t_k_ns / 1e9:.3f} s after {self.k} ticks; missed deadlines "
             f"{self.missed_deadlines}, stale commands {self.stale_commands}, rejections {self.reject.counts}; "
-            f"{timing} (sensors published -> command received, lockstep)")
+            f"{timing} (sensors published -> command received, {self.params.mode})")
         self.plant.close()
 

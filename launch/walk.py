@@ -6,7 +6,8 @@
     .venv/bin/python launch/walk.py --driver nbt_sim_bridge.mock_driver --duration 5
 
 The nodes run ``python -m <module>`` with ``--params-file config/<node>.yaml`` plus one
-generated override file (``--v-d``, ``--seed``, ``--gui``, ``--realtime``). ROS_DOMAIN_ID and
+generated override file (``--v-d``, ``--seed``, ``--gui``, ``--realtime``, ``--noise-joint``,
+``--noise-imu``, ``--push``; docs/robustness.md). ROS_DOMAIN_ID and
 the other ROS_* variables pass through to every process. Node log lines go to stderr prefixed
 ``[node]``; the last line on stdout is a JSON summary (see launch/_monitor.py). Exit code 0
 when every node lived to the end, 1 when one died (or the run stalled), 2 on bad arguments.
@@ -34,6 +35,7 @@ from _process import NodeProcess, ProcessGroup  # noqa: E402
 from nbt_common import topics  # noqa: E402
 from nbt_common.node_runtime import stop_on_signals  # noqa: E402
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load  # noqa: E402
+from nbt_sim_bridge.disturbances import DisturbanceError, Push, parse_push  # noqa: E402
 from nbt_supervisor.core import SupervisorParams  # noqa: E402
 
 SIM_BRIDGE = "nbt_sim_bridge.node"
@@ -73,12 +75,28 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         "resumes through state A); when the driver dies, restart the graph with a new simulation")
     p.add_argument("--wall-timeout", type=float, default=None,
                    help="give up after this many wall seconds (default 60 + 20 x duration)")
+    p.add_argument("--noise-joint", type=float, default=0.0, metavar="A",
+                   help="uniform white noise of amplitude A [rad] on the measured joint angles (sec. 18.3)")
+    p.add_argument("--noise-imu", action="store_true",
+                   help="IMU noise and biases of config/sim_bridge.yaml (imu_*; docs/robustness.md)")
+    p.add_argument("--push", action="append", type=_push, default=[], metavar="IMPULSE@TIME[:DIRECTION]",
+                   help="horizontal impulse [N s] to the body at sim time [s], direction [deg] 0 forward, "
+                        "90 left (default 90; repeatable; sec. 4.1: 0.196 N s)")
     p.add_argument("--trajectory-out", type=Path, default=None, metavar="FILE.npy",
                    help="save the ground-truth base positions (N, 3) [m]")
     args = p.parse_args(argv)
     if not args.duration > 0:
         p.error("--duration must be > 0")
+    if not 0.0 <= args.noise_joint <= 1.0:
+        p.error("--noise-joint must be in [0, 1] rad")
     return args
+
+
+def _push(text: str) -> Push:
+    try:
+        return parse_push(text)
+    except DisturbanceError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def overrides(args: argparse.Namespace) -> dict:
@@ -86,8 +104,17 @@ def overrides(args: argparse.Namespace) -> dict:
     mode = "realtime" if args.realtime else "lockstep"
     subscribers = 2 + (args.record is not None)  # model, monitor, recorder: none misses tick 0
     driver = {"mode": mode, "startup_subscribers": subscribers}
+    disturbances: dict = {}  # only the options given: a --params-file may set them too
+    if args.noise_joint:
+        disturbances["joint_angle_noise_rad"] = args.noise_joint
+    if args.noise_imu:
+        disturbances["imu_noise"] = True
+    if args.push:
+        disturbances.update(push_impulses_ns=[p.impulse_ns for p in args.push],
+                            push_times_s=[p.time_s for p in args.push],
+                            push_directions_deg=[p.direction_deg for p in args.push])
     out: dict = {
-        "sim_bridge": {"ros__parameters": {**driver, "seed": args.seed, "gui": bool(args.gui)}},
+        "sim_bridge": {"ros__parameters": {**driver, "seed": args.seed, "gui": bool(args.gui), **disturbances}},
         "mock_driver": {"ros__parameters": driver},
     }
     if args.v_d is not None:

@@ -94,6 +94,8 @@ class Reading:
     base_velocity_world: np.ndarray | None = None
     """... its linear velocity [m/s] and angular velocity [rad/s] in the world."""
     base_angular_velocity_world: np.ndarray | None = None
+    base_orientation_xyzw: np.ndarray | None = None
+    """Ground-truth orientation when the IMU's (``orientation_xyzw``) is noisy; None: the IMU's."""
 
 
 @dataclass(frozen=True)
@@ -185,9 +187,10 @@ class DriverNode(Node):
         for leg in LEGS:
             pub[topics.FOOT_LOAD[leg].name].publish(messages.encode_foot_load(leg, r.foot_force_world[leg], stamp))
         if r.base_position_world is not None:
-            rot = messages.rotation_from_quaternion(r.orientation_xyzw)
+            truth = r.orientation_xyzw if r.base_orientation_xyzw is None else r.base_orientation_xyzw
+            rot = messages.rotation_from_quaternion(truth)
             pub[topics.ODOM.name].publish(messages.encode_odom(
-                stamp, r.base_position_world, r.orientation_xyzw,
+                stamp, r.base_position_world, truth,
                 rot.T @ r.base_velocity_world, rot.T @ r.base_angular_velocity_world))
 
     def _decode(self, msg) -> Command | None:

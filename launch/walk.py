@@ -49,6 +49,8 @@ CONTROL_NODES: tuple[tuple[str, tuple[str, ...]], ...] = (
 CONTROL_NAMES = frozenset(name for name, _ in CONTROL_NODES)
 DRAIN_S = 1.0
 """Wall time [s] the monitor waits for the messages of the last tick."""
+NOISE_P_M_WINDOW_TICKS = 20
+"""--noise-joint: the supervisor's position rule averages P_m over this many ticks (0.2 s)."""
 DRIVER_NAMES = {SIM_BRIDGE: "sim_bridge", "nbt_sim_bridge.mock_driver": "mock_driver"}
 
 
@@ -117,8 +119,13 @@ def overrides(args: argparse.Namespace) -> dict:
         "sim_bridge": {"ros__parameters": {**driver, "seed": args.seed, "gui": bool(args.gui), **disturbances}},
         "mock_driver": {"ros__parameters": driver},
     }
+    supervisor: dict = {}
     if args.v_d is not None:
-        out["supervisor"] = {"ros__parameters": {"v_d": args.v_d}}
+        supervisor["v_d"] = args.v_d
+    if args.noise_joint:  # the controller knows its feedback's noise (an encoder spec)
+        supervisor.update(p_m_noise_rad=args.noise_joint, p_m_window_ticks=NOISE_P_M_WINDOW_TICKS)
+    if supervisor:
+        out["supervisor"] = {"ros__parameters": supervisor}
     return out
 
 

@@ -51,8 +51,8 @@ class SimBridgeParams(DriverParams):
                                            "400 ug/sqrt(Hz))", unit="m/s^2/sqrt(Hz)", min=0.0, max=10.0)
     imu_accel_bias: float = param(0.49, "accelerometer bias bound B_a, per run per axis (MPU-6050 zero-g "
                                   "offset +-50 mg)", unit="m/s^2", min=0.0, max=10.0)
-    imu_orientation_noise: float = param(0.0087, "white noise sigma_o of the fused orientation, per axis "
-                                         "(0.5 deg)", unit="rad", min=0.0, max=0.5)
+    imu_orientation_noise: float = param(0.00175, "white noise sigma_o of the fused orientation, per axis "
+                                         "(0.1 deg: a filtered attitude estimate)", unit="rad", min=0.0, max=0.5)
     imu_orientation_bias: float = param(0.0087, "orientation bias bound B_o, per run per axis (0.5 deg: "
                                         "a mounting / filter offset)", unit="rad", min=0.0, max=0.5)
     push_impulses_ns: tuple[float, ...] = param([], "horizontal impulses given to base_link (launch/walk.py "

@@ -30,6 +30,7 @@ states they leave):
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -76,6 +77,15 @@ class SupervisorParams:
         0.1632, "straight leg length l1 + l2 + l3 in E_d (config/nbt_description.yaml kinematics)",
         unit="m", min=0.0, max=1.0, ref="eq. 17.1",
     )
+    p_m_window_ticks: int = param(
+        1, "position rule: P_m is the mean over this many ticks (1: the thesis' single sample)", min=1, max=1000,
+        ref="sec. 18.3 (NBT)",
+    )
+    p_m_noise_rad: float = param(
+        0.0, "position rule: amplitude A of the uniform joint-angle feedback noise; E_d grows by "
+        "3 A / sqrt(3 x p_m_window_ticks) of joint angle (0: the thesis' E_d)", unit="rad", min=0.0, max=0.5,
+        ref="sec. 18.3 (NBT)",
+    )
     load_threshold: float = param(
         1.0, "foot load from which a foot counts as standing (a quarter of the weight is 3.3 N)",
         unit="N", min=0.0, max=20.0, ref="ch. 17, ch. 20",
@@ -100,8 +110,10 @@ class SupervisorParams:
 
     @property
     def e_d(self) -> float:
-        """Margin of error E_d [m] (eq. 17.1)."""
-        return margin_of_error(self.e_d_resolution, self.e_d_leg_length)
+        """Margin of error E_d [m] (eq. 17.1), widened by 3 standard deviations of the windowed
+        mean of a uniform noise of amplitude p_m_noise_rad (A / sqrt(3) per sample)."""
+        noise = 3.0 * self.p_m_noise_rad / math.sqrt(3.0 * self.p_m_window_ticks)
+        return margin_of_error(self.e_d_resolution + noise, self.e_d_leg_length)
 
 
 @dataclass(frozen=True)
@@ -144,6 +156,7 @@ class Supervisor:
         """Back to state A, standing, walk not yet started."""
         self.state = "A"
         self._lifting = False
+        self._p_m_window: deque[np.ndarray] = deque(maxlen=self.params.p_m_window_ticks)
 
     def stop(self) -> SupervisorOutput:
         """Stop the walk (the node's inputs went stale): back to state A, standing (A_D 0, F_D 0);
@@ -189,6 +202,8 @@ class Supervisor:
         for name, value in (("t", t), ("t_dB", t_db), ("t_B", t_b)):
             if not math.isfinite(value) or value < 0.0:
                 raise SupervisorInputError(f"{name} must be finite and >= 0, got {value}")
+        self._p_m_window.append(p_m)
+        p_m = np.mean(self._p_m_window, axis=0)
 
         def arrived(swinging: str | None) -> bool:
             return touchdown(

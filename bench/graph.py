@@ -53,13 +53,15 @@ def proc_sample(pid: int) -> tuple[float, float] | None:
 
 
 def walk(duration: float, *extra: str) -> tuple[dict, str, dict[str, tuple[float, float]]]:
-    """Run launch/walk.py; (JSON summary, stderr, {node: (CPU s, peak RSS MiB)} sampled every 0.2 s)."""
+    """Run launch/walk.py; (JSON summary, stderr, {node: (CPU s, peak RSS MiB)}), sampled every
+    0.2 s; the CPU time counts from the first tick (the supervisor's first state), not start-up."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(100 + os.getpid() % 100)))
     proc = subprocess.Popen([sys.executable, str(ROOT / "launch/walk.py"), "--duration", str(duration), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     pids: dict[str, int] = {}
     usage: dict[str, tuple[float, float]] = {}
+    baseline: dict[str, float] = {}
     err: list[str] = []
 
     def read_stderr() -> None:
@@ -67,18 +69,24 @@ def walk(duration: float, *extra: str) -> tuple[dict, str, dict[str, tuple[float
             err.append(line)
             if found := STARTED.match(line):
                 pids[found.group(1)] = int(found.group(2))
+            if not baseline and "state - -> A" in line:  # tick 0 done: start-up CPU left out
+                for name, pid in list(pids.items()):
+                    if (sample := proc_sample(pid)) is not None:
+                        baseline[name] = sample[0]
 
     reader = threading.Thread(target=read_stderr, daemon=True)
     reader.start()
     while proc.poll() is None:
         for name, pid in list(pids.items()):
-            if (sample := proc_sample(pid)) is not None:
-                usage[name] = sample
+            if (sample := proc_sample(pid)) is not None:  # a zombie reports no memory: keep the peak
+                usage[name] = (max(sample[0], usage.get(name, (0.0, 0.0))[0]),
+                               max(sample[1], usage.get(name, (0.0, 0.0))[1]))
         time.sleep(0.2)
     out = proc.stdout.read()
     reader.join(5)
     if proc.returncode != 0:
         raise SystemExit(f"walk.py {' '.join(extra)} failed ({proc.returncode}):\n{''.join(err)[-3000:]}")
+    usage = {name: (cpu - baseline.get(name, 0.0), rss) for name, (cpu, rss) in usage.items()}
     return json.loads(out.strip().splitlines()[-1]), "".join(err), usage
 
 

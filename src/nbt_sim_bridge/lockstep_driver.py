@@ -144,7 +144,7 @@ class DriverNode(Node):
         self._last_valid_ns: int | None = None  # sim time of the last valid command
         self._last_valid_wall = -float("inf")
         self._latest: Command | None = None
-        self._latest_stamp: int | None = None  # realtime: stamp of the newest command for its own tick
+        self._latest_stamp: int | None = None  # realtime: stamp of the newest valid command
         self._standing = False
         self._published_at = 0.0
         self.latencies_s: list[float] = []
@@ -225,9 +225,8 @@ class DriverNode(Node):
         if self.params.mode == "realtime":
             command = self._decode(msg)
             if command is not None:
-                self._latest, self._last_valid_wall = command, time.monotonic()
+                self._latest, self._last_valid_wall, self._latest_stamp = command, time.monotonic(), stamp
                 if stamp == self.t_k_ns:
-                    self._latest_stamp = stamp
                     self.latencies_s.append(time.perf_counter() - self._published_at)
             return
         if not self._started or stamp != self.t_k_ns:

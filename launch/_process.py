@@ -5,9 +5,9 @@ Ctrl-C on the terminal reaches the launcher only and the launcher stops the node
 Each line a node prints (stdout and stderr) is copied to the launcher's stderr as
 ``[name] line``; the launcher's stdout stays free for its JSON summary.
 
-A respawn (see launch/walk.py) restarts the whole group, not only the node that died: the
-lockstep protocol pairs unstamped signals by arrival order (docs/interfaces.md), and a lone
-restarted node would pair its peers' transient_local history with their live messages.
+A respawn (see launch/walk.py) restarts every control node together, not only the one that
+died, at one tick (``--first-tick-ns``): the lockstep protocol pairs unstamped signals by
+arrival order (docs/interfaces.md, "Node failures"); the driver runs on.
 """
 
 from __future__ import annotations

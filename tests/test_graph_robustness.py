@@ -1,0 +1,99 @@
+"""Issue 6 sec. 1-2 on the real multi-process graph: noisy feedback, pushes and state F.
+
+The runs start together (each graph on its own ROS domain) so that the file's wall time is
+that of the longest run; every assertion is on the launcher's JSON summary and node log.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from test_graph_walk import T_DP_S, WALK, graph_env
+
+pytestmark = [pytest.mark.graph, pytest.mark.xdist_group("graph")]
+
+THESIS_COLLISION_NS = 0.196
+"""Another NBT at 0.1467 m/s: 1.3376 kg x 0.1467 m/s (eq. 4.2)."""
+CYCLE_S = 2 * T_DP_S
+"""A gait cycle: LP2 then LP1 swings."""
+WALK_START_S = 0.45
+"""The start walk (state A) ends here: the gait's time origin."""
+PUSH_SPACING_S = 2 * CYCLE_S + CYCLE_S / 8
+"""Two cycles to recover, and each next push an eighth of a cycle later in the gait."""
+PUSHES_PER_SIDE = 8
+F_PUSH_NS = 1.15
+"""Tips |roll| beyond theta_D,x (0.546 rad) without a fall: A_B = 1 -> F -> A -> walking."""
+
+
+def push_args(direction_deg: float) -> list[str]:
+    out = []
+    for k in range(PUSHES_PER_SIDE):
+        t = WALK_START_S + 2 * CYCLE_S + k * PUSH_SPACING_S
+        out += ["--push", f"{THESIS_COLLISION_NS}@{t:.3f}:{direction_deg:g}"]
+    return out
+
+
+PUSH_DURATION_S = WALK_START_S + 2 * CYCLE_S + PUSHES_PER_SIDE * PUSH_SPACING_S
+RUNS: dict[str, list[str]] = {
+    "noise_seed_0": ["--duration", "10", "--seed", "0", "--noise-joint", "0.08"],
+    "noise_seed_1_imu": ["--duration", "10", "--seed", "1", "--noise-joint", "0.08", "--noise-imu"],
+    "push_from_right": ["--duration", f"{PUSH_DURATION_S:.2f}", *push_args(90.0)],
+    "push_from_left": ["--duration", f"{PUSH_DURATION_S:.2f}", *push_args(-90.0)],
+    "state_f": ["--duration", "8", "--push", f"{F_PUSH_NS}@3.0:90"],
+}
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, tuple[int, dict, str]]:
+    base = graph_env()
+    procs = {}
+    for k, (name, args) in enumerate(RUNS.items()):
+        env = dict(base, ROS_DOMAIN_ID=str(100 + (int(base["ROS_DOMAIN_ID"]) - 100 + 17 * (k + 1)) % 100))
+        procs[name] = subprocess.Popen([sys.executable, str(WALK), *args], stdout=subprocess.PIPE,
+                                       stderr=subprocess.PIPE, text=True, env=env)
+    out = {}
+    for name, proc in procs.items():
+        stdout, stderr = proc.communicate(timeout=900)
+        lines = stdout.strip().splitlines()
+        assert lines, stderr[-3000:]
+        out[name] = (proc.returncode, json.loads(lines[-1]), stderr)
+    return out
+
+
+def assert_walked(code: int, s: dict, err: str) -> None:
+    assert code == 0, err[-3000:]
+    assert s["falls"] == 0 and s["joint_command_violations"] == 0 and s["nodes_died"] == []
+    assert s["ticks"] == round(s["sim_s"] / 0.01) + 1
+
+
+@pytest.mark.parametrize("name", ["noise_seed_0", "noise_seed_1_imu"])
+def test_walks_with_joint_noise_0_08_rad(runs, name: str) -> None:
+    """Sec. 18.3's noise (A = 0.08 rad): no fall, >= 0.10 m/s, F_D period within +-10 %."""
+    code, s, err = runs[name]
+    assert_walked(code, s, err)
+    assert s["mean_speed_mps"] >= 0.10
+    assert abs(s["phase_median_s"] / T_DP_S - 1) <= 0.10
+
+
+@pytest.mark.parametrize("name", ["push_from_right", "push_from_left"])
+def test_thesis_collision_at_8_phases_never_tips_the_robot(runs, name: str) -> None:
+    """0.196 N s sideways (sec. 4.1) at 8 evenly spaced phases of the gait cycle, per side."""
+    code, s, err = runs[name]
+    assert_walked(code, s, err)
+    assert s["steps"] >= int(s["sim_s"] / T_DP_S) - 4  # kept walking through every push
+    assert s["mean_speed_mps"] >= 0.10
+
+
+def test_a_large_push_goes_through_state_f_and_the_walk_resumes(runs) -> None:
+    code, s, err = runs["state_f"]
+    assert_walked(code, s, err)
+    assert "F" in s["states_seen"]
+    log = err[err.index("-> F at t"):]  # after the stop: levelled (shift 11), then walking again
+    assert "state F -> A" in log and "state A -> B" in log
+    assert s["max_abs_roll"] > 0.546  # beyond theta_D,x: the steering could not correct it walking
+    after_f = log[log.index("state A -> B"):]
+    assert "-> F" not in after_f

@@ -3,13 +3,13 @@
 No ROS, deterministic (one seeded generator for the joint noise). Per tick t_s, in the order of
 Fig. 7.1 / Fig. 18.1:
 
-1. path planner (H3a) -> P_P, t_dP, t_P from the supervisor's A_D, V_D, F_D;
+1. path planner -> P_P, t_dP, t_P from the supervisor's A_D, V_D, F_D;
 2. steering controller -> P_B, t_dB, t_B, A_B from the body angle theta_N,m;
-3. trajectory planner (H3a) -> P_T from P_B and the measured feet P_m;
-4. model: inverse kinematics of P_T (H1) gives the joint angles theta_J; the servos reach them
+3. trajectory planner -> P_T from P_B and the measured feet P_m;
+4. model: inverse kinematics of P_T gives the joint angles theta_J; the servos reach them
    within the tick (the thesis' kinematic plant); the feedback theta_J,m = theta_J + white noise
    (sec. 18.3), the converter P_m = FK(theta_J,m);
-5. sensor model (ch. 13) -> theta_N,m from the feet and the CM (H2's Pinocchio model);
+5. sensor model (ch. 13) -> theta_N,m from the feet and the CM (Pinocchio model);
 6. supervisor -> the next A_D, V_D, F_D.
 
 Three plant choices differ between the thesis' simulation and NBT's (``ThesisSimParams``):

@@ -2,7 +2,7 @@
 """Speed of the node graph (issue 6 sec. 5): latency, real-time factors, CPU and memory per node,
 and the highest control rate the real-time mode sustains.
 
-    .venv/bin/python bench/graph.py [--duration 20] [--rates 100,125,167,250,500]
+    .venv/bin/python bench/graph.py [--duration 20] [--rates 100,125,250,500]
 
 1. launch/walk.py (PyBullet, lockstep, 100 Hz control) as separate processes: tick latency (wall
    time in the sim bridge from publishing a tick's sensors to receiving that tick's joint command,
@@ -10,8 +10,8 @@ and the highest control rate the real-time mode sustains.
    its peak resident memory (VmHWM).
 2. The same with --composed (every node in one process on one executor).
 3. The sim bridge's physics stepped and read alone for the same simulated time.
-4. launch/walk.py --realtime at each control rate (t_s of every node, physics step 2 ms): the
-   highest rate without a missed deadline (a tick whose own command had not arrived when the
+4. launch/walk.py --realtime at each control rate (t_s of every node, a whole number of 2 ms
+   physics steps that divides the run's whole seconds): the highest rate without a missed deadline (a tick whose own command had not arrived when the
    driver's timer fired; counted from the graph's first command).
 
 Prints a table, the command to reproduce, the machine's load, and last one JSON line.
@@ -122,6 +122,8 @@ def rate_params(rate_hz: float, folder: Path) -> Path:
     """A params file setting the control period of every node to a whole number of physics steps."""
     steps = max(1, round(1.0 / rate_hz / PHYSICS_STEP_S))
     t_s = steps * PHYSICS_STEP_S
+    if round(1.0 / t_s, 6) % 1:  # the launcher's run ends on a tick at a whole second
+        raise SystemExit(f"{rate_hz} Hz: a period of {steps} physics steps does not divide 1 s")
     doc = {name: {"ros__parameters": {"t_s": t_s}} for name in CONTROL_NODES}
     doc["sim_bridge"] = {"ros__parameters": {"control_period_s": t_s, "physics_time_step_s": PHYSICS_STEP_S}}
     path = folder / f"rate_{steps}.yaml"
@@ -151,8 +153,8 @@ def per_tick(usage: dict[str, tuple[float, float]], ticks: int) -> dict[str, flo
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--duration", type=float, default=20.0, help="simulated seconds per lockstep run")
-    p.add_argument("--rates", default="100,125,167,250,500", help="control rates [Hz] for the real-time runs")
-    p.add_argument("--rate-duration", type=float, default=5.0, help="simulated seconds per real-time run")
+    p.add_argument("--rates", default="100,125,250,500", help="control rates [Hz] for the real-time runs")
+    p.add_argument("--rate-duration", type=int, default=5, help="simulated seconds per real-time run")
     args = p.parse_args(argv)
     load_before = os.getloadavg()
     multi, multi_err, multi_usage = walk(args.duration)

@@ -49,8 +49,8 @@ CONTROL_NODES: tuple[tuple[str, tuple[str, ...]], ...] = (
 CONTROL_NAMES = frozenset(name for name, _ in CONTROL_NODES)
 DRAIN_S = 1.0
 """Wall time [s] the monitor waits for the messages of the last tick."""
-NOISE_P_M_WINDOW_TICKS = 20
-"""--noise-joint: the supervisor's position rule averages P_m over this many ticks (0.2 s)."""
+NOISE_P_M_WINDOW_TICKS = 5
+"""--noise-joint: the supervisor's position rule averages P_m over this many ticks (0.05 s)."""
 DRIVER_NAMES = {SIM_BRIDGE: "sim_bridge", "nbt_sim_bridge.mock_driver": "mock_driver"}
 
 

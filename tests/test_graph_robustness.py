@@ -1,7 +1,7 @@
 """Issue 6 sec. 1-2 on the real multi-process graph: noisy feedback, pushes and state F.
 
-The runs start together (each graph on its own ROS domain) so that the file's wall time is
-that of the longest run; every assertion is on the launcher's JSON summary and node log.
+Two runs go at once (each graph on its own ROS domain; more starve the launchers' monitors of
+CPU on 2 cores); every assertion is on the launcher's JSON summary and node log.
 """
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -47,21 +48,24 @@ RUNS: dict[str, list[str]] = {
 }
 
 
+PARALLEL_RUNS = 2
+
+
 @pytest.fixture(scope="module")
 def runs() -> dict[str, tuple[int, dict, str]]:
     base = graph_env()
-    procs = {}
-    for k, (name, args) in enumerate(RUNS.items()):
+
+    def walk(k: int, args: list[str]) -> tuple[int, dict, str]:
         env = dict(base, ROS_DOMAIN_ID=str(100 + (int(base["ROS_DOMAIN_ID"]) - 100 + 17 * (k + 1)) % 100))
-        procs[name] = subprocess.Popen([sys.executable, str(WALK), *args], stdout=subprocess.PIPE,
-                                       stderr=subprocess.PIPE, text=True, env=env)
-    out = {}
-    for name, proc in procs.items():
-        stdout, stderr = proc.communicate(timeout=900)
-        lines = stdout.strip().splitlines()
-        assert lines, stderr[-3000:]
-        out[name] = (proc.returncode, json.loads(lines[-1]), stderr)
-    return out
+        proc = subprocess.run([sys.executable, str(WALK), *args], capture_output=True, text=True, env=env,
+                              timeout=900)
+        lines = proc.stdout.strip().splitlines()
+        assert lines, proc.stderr[-3000:]
+        return proc.returncode, json.loads(lines[-1]), proc.stderr
+
+    with ThreadPoolExecutor(PARALLEL_RUNS) as pool:
+        futures = {name: pool.submit(walk, k, args) for k, (name, args) in enumerate(RUNS.items())}
+        return {name: f.result() for name, f in futures.items()}
 
 
 def assert_walked(code: int, s: dict, err: str) -> None:

@@ -10,7 +10,8 @@ ros2_control split of read/write hardware behind one loop) and:
   waits ``startup_timeout_s`` for the graph to come up) steps without a new command.
 - realtime: steps on a wall timer every t_s with the newest valid command. A tick whose own
   command (stamped t_k) has not arrived when the timer fires is a missed deadline (counted once
-  the graph has sent its first command).
+  the graph has caught up, i.e. after its first command in time: at start-up it works through
+  the ticks published before it was up).
 
 Watchdog: when no valid command arrived for ``command_timeout_s`` (sim time in lockstep, wall
 time in realtime) the plant holds the stand pose until commands return. Invalid commands
@@ -144,7 +145,8 @@ class DriverNode(Node):
         self._last_valid_ns: int | None = None  # sim time of the last valid command
         self._last_valid_wall = -float("inf")
         self._latest: Command | None = None
-        self._latest_stamp: int | None = None  # realtime: stamp of the newest valid command
+        self._latest_stamp: int | None = None  # realtime: stamp of the newest valid command ...
+        self._on_time = False  # ... and whether one has arrived for its own tick yet
         self._standing = False
         self._published_at = 0.0
         self.latencies_s: list[float] = []
@@ -227,6 +229,7 @@ class DriverNode(Node):
             if command is not None:
                 self._latest, self._last_valid_wall, self._latest_stamp = command, time.monotonic(), stamp
                 if stamp == self.t_k_ns:
+                    self._on_time = True
                     self.latencies_s.append(time.perf_counter() - self._published_at)
             return
         if not self._started or stamp != self.t_k_ns:
@@ -269,7 +272,7 @@ class DriverNode(Node):
         self._deadline = time.monotonic() + self.params.lockstep_deadline_s
 
     def _realtime_tick(self) -> None:
-        if self._latest_stamp is not None and self._latest_stamp != self.t_k_ns:
+        if self._on_time and self._latest_stamp != self.t_k_ns:
             self.missed_deadlines += 1  # this tick's command is late: the newest one is applied
         fresh = time.monotonic() - self._last_valid_wall <= self.params.command_timeout_s
         if fresh:

@@ -8,10 +8,10 @@ ros2_control split of read/write hardware behind one loop) and:
   for /nbt/joint_commands stamped t_k, applies it and steps the plant to t_{k+1}. Commands with
   another stamp are dropped. A missed wall deadline (``lockstep_deadline_s``; the first tick
   waits ``startup_timeout_s`` for the graph to come up) steps without a new command.
-- realtime: steps on a wall timer every t_s with the newest valid command. A tick whose own
-  command (stamped t_k) has not arrived when the timer fires is a missed deadline (counted once
-  the graph has caught up, i.e. after its first command in time: at start-up it works through
-  the ticks published before it was up).
+- realtime: steps on a wall timer every t_s with the newest valid command. A command that
+  arrives after the next tick was due (stamped before t_k) is a missed deadline, counted once
+  the graph has caught up (after its first command in time: at start-up it works through the
+  ticks published before it was up; at shutdown the last ticks are never answered).
 
 Watchdog: when no valid command arrived for ``command_timeout_s`` (sim time in lockstep, wall
 time in realtime) the plant holds the stand pose until commands return. Invalid commands
@@ -145,8 +145,7 @@ class DriverNode(Node):
         self._last_valid_ns: int | None = None  # sim time of the last valid command
         self._last_valid_wall = -float("inf")
         self._latest: Command | None = None
-        self._latest_stamp: int | None = None  # realtime: stamp of the newest valid command ...
-        self._on_time = False  # ... and whether one has arrived for its own tick yet
+        self._on_time = False  # realtime: a command has arrived for its own tick
         self._standing = False
         self._published_at = 0.0
         self.latencies_s: list[float] = []
@@ -227,10 +226,12 @@ class DriverNode(Node):
         if self.params.mode == "realtime":
             command = self._decode(msg)
             if command is not None:
-                self._latest, self._last_valid_wall, self._latest_stamp = command, time.monotonic(), stamp
+                self._latest, self._last_valid_wall = command, time.monotonic()
                 if stamp == self.t_k_ns:
                     self._on_time = True
                     self.latencies_s.append(time.perf_counter() - self._published_at)
+                elif self._on_time and stamp < self.t_k_ns:
+                    self.missed_deadlines += 1  # arrived after the next tick was due
             return
         if not self._started or stamp != self.t_k_ns:
             self.stale_commands += 1
@@ -272,8 +273,6 @@ class DriverNode(Node):
         self._deadline = time.monotonic() + self.params.lockstep_deadline_s
 
     def _realtime_tick(self) -> None:
-        if self._on_time and self._latest_stamp != self.t_k_ns:
-            self.missed_deadlines += 1  # this tick's command is late: the newest one is applied
         fresh = time.monotonic() - self._last_valid_wall <= self.params.command_timeout_s
         if fresh:
             self._apply(self._latest)

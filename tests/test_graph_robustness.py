@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
@@ -101,3 +102,24 @@ def test_a_large_push_goes_through_state_f_and_the_walk_resumes(runs) -> None:
     assert s["max_abs_roll"] > 0.546  # beyond theta_D,x: the steering could not correct it walking
     after_f = log[log.index("state A -> B"):]
     assert "-> F" not in after_f
+
+
+FUZZER = Path(__file__).resolve().parent / "_fuzz_publisher.py"
+
+
+def test_malformed_messages_from_another_process_do_not_reach_a_motor() -> None:
+    """Issue 6 sec. 4 (b): a process publishes malformed stamped inputs into the walking graph."""
+    env = dict(graph_env())
+    env["ROS_DOMAIN_ID"] = str(100 + (int(env["ROS_DOMAIN_ID"]) - 100 + 53) % 100)
+    fuzzer = subprocess.Popen([sys.executable, str(FUZZER), "600", "50"], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        assert fuzzer.stdout is not None and fuzzer.stdout.readline().strip() == "publishing"
+        proc = subprocess.run([sys.executable, str(WALK), "--duration", "6"], capture_output=True, text=True,
+                              env=env, timeout=900)
+    finally:
+        fuzzer.terminate()
+        fuzzer.wait(timeout=30)
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert_walked(proc.returncode, summary, proc.stderr)  # every node alive, no fall, commands valid
+    assert summary["joint_commands"] >= summary["ticks"] - 2
+    assert "rejected [" in proc.stderr  # the nodes saw the fuzz and said so

@@ -15,3 +15,15 @@ sim_bridge:
     position_gain_per_s: 150.0  # positionGain 0.3 at 500 Hz: a stiff Dynamixel-like servo; 72 lags the swing by 5 mm
     floor_lateral_friction: 1.0
     joint_angle_noise_rad: 0.0  # sec. 18.3 uses 0.08
+    # IMU model (docs/robustness.md; launch/walk.py --noise-imu); MPU-6050-class MEMS values
+    imu_noise: false
+    imu_gyro_noise_density: 8.7e-5     # rad/s/sqrt(Hz) = 0.005 deg/s/sqrt(Hz)
+    imu_gyro_bias: 0.0087              # rad/s, +- per axis per run (0.5 deg/s after calibration)
+    imu_accel_noise_density: 3.9e-3    # m/s^2/sqrt(Hz) = 400 ug/sqrt(Hz)
+    imu_accel_bias: 0.49               # m/s^2, +- per axis per run (50 mg)
+    imu_orientation_noise: 0.00175     # rad sigma per axis (0.1 deg, a filtered attitude)
+    imu_orientation_bias: 0.0087       # rad, +- per axis per run (0.5 deg)
+    # pushes (launch/walk.py --push IMPULSE@TIME[:DIRECTION]); sec. 4.1: 0.196 N s sideways
+    push_impulses_ns: []
+    push_times_s: []
+    push_directions_deg: []

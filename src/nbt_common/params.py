@@ -199,11 +199,30 @@ def from_mapping(cls: type[T], values: Mapping[str, Any], source: str = "<parame
         raise ConfigError(source, "<set>", dict(values), str(exc)) from exc
 
 
+class _DuplicateKey(Exception):
+    def __init__(self, key: Any, value: Any, line: int) -> None:
+        self.key, self.value, self.line = key, value, line
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen = set()
+        for key_node, value_node in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise _DuplicateKey(key, self.construct_object(value_node, deep=True), key_node.start_mark.line + 1)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
 def read_params_file(path: Path | str, node_name: str) -> dict[str, Any]:
     """The ``ros__parameters`` of ``node_name`` (or of ``/**``) in a ROS 2 params file.
 
     Nested mappings are flattened with dots, as ROS 2 does. A file that does not mention the
-    node gives an empty mapping; a node section without ``ros__parameters`` is an error.
+    node gives an empty mapping; a node section without ``ros__parameters`` is an error, and so
+    is a key given twice in one mapping.
     """
     path = Path(path)
     source = str(path)
@@ -212,7 +231,9 @@ def read_params_file(path: Path | str, node_name: str) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(source, "<file>", str(path), f"cannot read: {exc.strerror}") from exc
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+    except _DuplicateKey as exc:
+        raise ConfigError(source, str(exc.key), exc.value, f"duplicate key (line {exc.line})") from None
     except yaml.YAMLError as exc:
         raise ConfigError(source, "<file>", str(path), f"malformed YAML: {exc}".replace("\n", " ")) from exc
     if doc is None:

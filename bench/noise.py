@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -34,7 +35,7 @@ def configured_period_s() -> float:
 
 def run(seed: int, args: argparse.Namespace) -> dict:
     extra = ["--noise-imu"] if args.noise_imu else []
-    env = dict(isolated_env(), ROS_DOMAIN_ID=str(200 + (seed + args.domain_offset) % 32))
+    env = dict(isolated_env(), ROS_DOMAIN_ID=str(200 + (os.getpid() + seed + args.domain_offset) % 32))
     proc = subprocess.run([sys.executable, str(ROOT / "launch/walk.py"), "--duration", str(args.duration),
                            "--seed", str(seed), "--noise-joint", str(args.noise_joint), *extra],
                           capture_output=True, text=True, env=env, check=False)
@@ -52,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--noise-joint", type=float, default=0.08, help="joint-angle noise amplitude A [rad]")
     p.add_argument("--noise-imu", action="store_true", help="add the IMU noise model as well")
     p.add_argument("--jobs", type=int, default=2, help="graphs run at once (each on its own ROS domain)")
-    p.add_argument("--domain-offset", type=int, default=0, help="ROS domain = 200 + (seed + this) % 32")
+    p.add_argument("--domain-offset", type=int, default=0, help="ROS domain = 200 + (pid + seed + this) % 32")
     args = p.parse_args(argv)
     t_dp = configured_period_s()
     with ThreadPoolExecutor(args.jobs) as pool:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -32,7 +33,7 @@ _DOMAINS = count()
 
 
 def survives(impulse_ns: float, time_s: float, direction_deg: float) -> bool:
-    env = dict(isolated_env(), ROS_DOMAIN_ID=str(200 + next(_DOMAINS) % 32))
+    env = dict(isolated_env(), ROS_DOMAIN_ID=str(200 + (os.getpid() + next(_DOMAINS)) % 32))
     proc = subprocess.run([sys.executable, str(ROOT / "launch/walk.py"), "--duration", f"{time_s + AFTER_PUSH_S:.2f}",
                            "--push", f"{impulse_ns:.4f}@{time_s:.3f}:{direction_deg:g}"],
                           capture_output=True, text=True, env=env, check=False)

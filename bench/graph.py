@@ -162,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     p50, p99 = latency(multi_err)
     c50, c99 = latency(composed_err)
     rates = realtime_rates([float(r) for r in args.rates.split(",")], args.rate_duration)
-    sustained = [r["rate_hz"] for r in rates if r["missed_deadlines"] == 0]
+    # a graph that never caught up answers no tick in time (no latency) and few ticks at all
+    sustained = [r["rate_hz"] for r in rates if r["missed_deadlines"] == 0 and r["latency_p50_ms"] is not None]
     out = {
         "tick_latency_p50_ms": p50, "tick_latency_p99_ms": p99,
         "tick_latency_composed_p50_ms": c50, "tick_latency_composed_p99_ms": c99,

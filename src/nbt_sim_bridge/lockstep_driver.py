@@ -9,9 +9,9 @@ ros2_control split of read/write hardware behind one loop) and:
   another stamp are dropped. A missed wall deadline (``lockstep_deadline_s``; the first tick
   waits ``startup_timeout_s`` for the graph to come up) steps without a new command.
 - realtime: steps on a wall timer every t_s with the newest valid command. A command that
-  arrives after the next tick was due (stamped before t_k) is a missed deadline, counted for the
-  ticks from the graph's first command on (at start-up it first works through the ticks
-  published before it was up; at shutdown the last ticks are never answered).
+  arrives after the next tick was due (stamped before t_k) is a missed deadline, counted from the
+  first tick answered in time on (at start-up the graph first works through the ticks published
+  before it was up; at shutdown the last ticks are never answered).
 
 Watchdog: when no valid command arrived for ``command_timeout_s`` (sim time in lockstep, wall
 time in realtime) the plant holds the stand pose until commands return. Invalid commands
@@ -145,7 +145,7 @@ class DriverNode(Node):
         self._last_valid_ns: int | None = None  # sim time of the last valid command
         self._last_valid_wall = -float("inf")
         self._latest: Command | None = None
-        self._graph_up_ns: int | None = None  # realtime: t_k when the first valid command arrived
+        self._graph_up_ns: int | None = None  # realtime: the first tick answered in time
         self._standing = False
         self._published_at = 0.0
         self.latencies_s: list[float] = []
@@ -227,11 +227,11 @@ class DriverNode(Node):
             command = self._decode(msg)
             if command is not None:
                 self._latest, self._last_valid_wall = command, time.monotonic()
-                if self._graph_up_ns is None:
-                    self._graph_up_ns = self.t_k_ns
                 if stamp == self.t_k_ns:
+                    if self._graph_up_ns is None:
+                        self._graph_up_ns = stamp
                     self.latencies_s.append(time.perf_counter() - self._published_at)
-                elif self._graph_up_ns <= stamp < self.t_k_ns:
+                elif self._graph_up_ns is not None and self._graph_up_ns <= stamp < self.t_k_ns:
                     self.missed_deadlines += 1  # arrived after the next tick was due
             return
         if not self._started or stamp != self.t_k_ns:

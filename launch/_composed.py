@@ -18,7 +18,7 @@ from pathlib import Path
 import rclpy
 from rclpy.context import Context
 
-from nbt_common.node_runtime import load_params, spin_nodes, stop_on_signals
+from nbt_common.node_runtime import close_nodes, load_params, spin_nodes, stop_on_signals
 from nbt_common.params import CONFIG_DIR
 from nbt_model.node import ModelNode
 from nbt_planning.node import PathPlannerNode, TrajectoryPlannerNode
@@ -61,12 +61,7 @@ def main(argv: list[str] | None = None) -> int:
             nodes.append(factory(params, context=context, options=options))
         spin_nodes(nodes, context, stop)
     finally:
-        for node in nodes:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        context.try_shutdown()
+        close_nodes(nodes, context)
     return 0
 
 

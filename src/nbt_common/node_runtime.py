@@ -142,6 +142,16 @@ def spin_nodes(nodes: Sequence[Node], context: Context, stop: list[int]) -> None
         executor.shutdown()
 
 
+def close_nodes(nodes: Sequence[Node], context: Context) -> None:
+    """Close (when a node has ``close``) and destroy ``nodes``, then shut ``context`` down."""
+    for node in nodes:
+        close = getattr(node, "close", None)
+        if close is not None:
+            close()
+        node.destroy_node()
+    context.try_shutdown()
+
+
 def run(factory: NodeFactory, argv: Sequence[str] | None = None) -> int:
     """Parse, load parameters, start the node on a private context, spin, shut down cleanly."""
     options, ros_args = parse_args(factory, argv)
@@ -149,18 +159,13 @@ def run(factory: NodeFactory, argv: Sequence[str] | None = None) -> int:
     stop = stop_on_signals()
     context = Context()
     rclpy.init(args=["nbt", *ros_args], context=context)
-    node = None
+    nodes: list[Node] = []
     try:
-        node = factory(params, context=context, options=options)
-        node.get_logger().info(f"up; parameters from {', '.join(map(str, options.params_file))}")
-        spin_nodes([node], context, stop)
+        nodes.append(factory(params, context=context, options=options))
+        nodes[0].get_logger().info(f"up; parameters from {', '.join(map(str, options.params_file))}")
+        spin_nodes(nodes, context, stop)
     finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        context.try_shutdown()
+        close_nodes(nodes, context)
     return 0
 
 

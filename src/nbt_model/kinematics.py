@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from nbt_common.arrays import finite_array
 from numpy.typing import ArrayLike
 
 from nbt_common import LEGS
@@ -115,12 +116,7 @@ def _check_leg(leg: str) -> None:
 
 
 def _vector(value: ArrayLike, name: str, shape: tuple[int, ...] = (3,)) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {array.tolist()}")
-    return array
+    return finite_array(name, value, shape)
 
 
 def _leg_constants(leg: str, d: RobotDescription) -> tuple[float, np.ndarray]:

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from nbt_common import LEG_PAIRS, LEGS
+from nbt_common.arrays import finite_array
 from nbt_planning.errors import PlanningInputError
 
 F_D_STAND = 0
@@ -46,12 +47,7 @@ def swinging(f_d: int) -> np.ndarray:
 
 def check_feet(name: str, p: Any) -> np.ndarray:
     """Foot positions as a finite float (4, 3) array, or :class:`PlanningInputError`."""
-    arr = np.asarray(p, dtype=float)
-    if arr.shape != (len(LEGS), 3):
-        raise PlanningInputError(f"{name}: expected shape ({len(LEGS)}, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise PlanningInputError(f"{name}: non-finite value in {arr.tolist()}")
-    return arr
+    return finite_array(name, p, (len(LEGS), 3), PlanningInputError)
 
 
 def check_time(name: str, value: Any, *, positive: bool = False) -> float:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nbt_common import LEG_PAIRS, LEGS
+from nbt_common.arrays import finite_array
 from nbt_common.params import param
 from nbt_model.frames import thesis_to_rep
 from nbt_model.geometry import DESCRIPTION
@@ -260,12 +261,7 @@ def fall_side_max_positions(p_m_opp: np.ndarray, p_m_sid_z: np.ndarray, theta_d_
 
 
 def _check(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != shape:
-        raise SteeringInputError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise SteeringInputError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
+    return finite_array(name, value, shape, SteeringInputError)
 
 
 class Steering:

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nbt_common.arrays import finite_array
+
 from nbt_common import LEG_PAIRS, LEGS
 from nbt_common.params import param
 from nbt_steering.core import A_B_START_WALK, A_B_STOP_WALK, theta_d_from_targets
@@ -255,7 +257,4 @@ class Supervisor:
         return None
     @staticmethod
     def _array(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-        arr = np.asarray(value, dtype=float)
-        if arr.shape != shape or not np.all(np.isfinite(arr)):
-            raise SupervisorInputError(f"{name} must be a finite array of shape {shape}, got {arr.tolist()}")
-        return arr
+        return finite_array(name, value, shape, SupervisorInputError)

@@ -222,27 +222,33 @@ def test_nbt_maximum_positions_are_reachable() -> None:
 
 @pytest.mark.parametrize("yaw", [0.05, -0.05, 0.5, -0.5])
 def test_heading_hold_lengthens_the_stride_on_the_side_that_turns_back(yaw: float) -> None:
-    """NBT heading hold: a left turn (yaw > 0) sends the left swing foot forward (-y in {xx0})
-    and the right one backward, saturated at heading_max_offset; the thesis config has none."""
+    """NBT heading hold: a left turn (yaw > 0 from the start heading) sends the left swing foot
+    forward (-y in {xx0}) and the right one backward, saturated at heading_max_offset; the thesis
+    config has none."""
     nbt = NBT
     p_p = mirrored(SWING_END)
-    level = Steering(nbt).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.zeros(3), theta_d=theta_d_vec(), f_d=2)
-    turned = Steering(nbt).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]),
-                                theta_d=theta_d_vec(), f_d=2)
-    pi_law = nbt.heading_gain * yaw + nbt.heading_integral_gain * yaw * nbt.t_s  # first tick
+
+    def second_tick(params: SteeringParams, yaw: float):
+        steering = Steering(params)  # the first tick's yaw, 0, is the start heading
+        steering.step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.zeros(3), theta_d=theta_d_vec(), f_d=2)
+        return steering.step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]),
+                             theta_d=theta_d_vec(), f_d=2)
+
+    level = second_tick(nbt, 0.0)
+    turned = second_tick(nbt, yaw)
+    pi_law = nbt.heading_gain * yaw + nbt.heading_integral_gain * yaw * nbt.t_s  # first error
     offset = min(abs(pi_law), nbt.heading_max_offset) * math.copysign(1.0, yaw)
     delta = turned.p_b - level.p_b
     lf, rr = LEGS.index("lf"), LEGS.index("rr")
     assert delta[lf] == pytest.approx([0.0, -offset, 0.0], abs=1e-15)
     assert delta[rr] == pytest.approx([0.0, offset, 0.0], abs=1e-15)
     assert np.all(delta[[LEGS.index("rf"), LEGS.index("lr")]] == 0.0)  # stance legs untouched
-    thesis = Steering(THESIS).step(p_p=p_p, t_dp=0.6, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]),
-                                   theta_d=theta_d_vec(), f_d=2)
-    assert np.array_equal(thesis.p_b, level.p_b)
+    assert np.array_equal(second_tick(THESIS, yaw).p_b, level.p_b)
 
 
 def test_heading_hold_integral_removes_a_steady_turn_and_does_not_wind_up() -> None:
     hold = HeadingHold(kp=0.05, ki=0.05, limit=0.01, t_s=0.01)
+    assert hold.offset(0.0) == 0.0  # the start heading
     assert hold.offset(0.02) == pytest.approx(0.05 * 0.02 + 0.05 * 0.02 * 0.01)
     for _ in range(799):
         last = hold.offset(0.02)  # a steady 0.02 rad error for 8 s
@@ -251,8 +257,9 @@ def test_heading_hold_integral_removes_a_steady_turn_and_does_not_wind_up() -> N
         assert hold.offset(1.0) == 0.01  # saturated: the integral must not grow
     # without anti-windup the integral would be 100 rad s and this would stay saturated
     assert hold.offset(-0.1) == pytest.approx(-0.05 * 0.1 + 0.05 * (0.16 - 0.1 * 0.01))
-    hold.reset()
-    assert hold.offset(0.0) == 0.0
+    hold.reset()  # forgets the integral and the start heading: 0.5 rad is the new start
+    assert hold.offset(0.5) == 0.0
+    assert hold.offset(0.6) == pytest.approx(0.05 * 0.1 + 0.05 * 0.1 * 0.01)
 
 
 def test_nbt_opposite_side_targets_are_in_under_the_body() -> None:

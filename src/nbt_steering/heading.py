@@ -4,16 +4,33 @@ The thesis walks along the x axis of {0} (ch. 9) but no block feeds the yaw thet
 so a trot turns slowly (in PyBullet the yaw settles about 0.13 rad off with a proportional term
 alone). A PI law on the yaw gives a stride offset that the steering adds to the swing-end
 targets: left feet land further forward and right feet further back for a left turn.
+
+The yaw error is the heading relative to the heading at the start of the walk (the first yaw
+after a reset: x of {0} is the direction the robot faced when it started, and an IMU's yaw may
+start anywhere, docs/hardware_interface.md), unwrapped: the measured yaw comes in wrapped to
+[-pi, pi] (atan2), so each tick adds the wrapped change since the last tick. The error is then
+continuous through +-pi and counts whole turns, and a robot facing backwards keeps being turned
+the same way instead of being pushed on round.
 """
 
 from __future__ import annotations
 
+import math
+
+__all__ = ["HeadingHold", "wrap_angle"]
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` [rad] wrapped to [-pi, pi]: ``angle`` minus the nearest whole number of turns."""
+    return math.remainder(angle, math.tau)
+
 
 class HeadingHold:
-    """PI law from yaw theta_N,m,z [rad] to a swing-end offset [m], saturated, anti-windup.
+    """PI law from the unwrapped yaw error [rad] to a swing-end offset [m], saturated, anti-windup.
 
     ``kp`` [m/rad], ``ki`` [m/(rad s)], ``limit`` [m] bounds the offset, ``t_s`` [s] the tick.
     The integral only grows while the output is not saturated (conditional integration).
+    Consecutive yaw samples must differ by less than pi (at t_s = 0.01 s: 314 rad/s).
     """
 
     def __init__(self, kp: float, ki: float, limit: float, t_s: float) -> None:
@@ -21,13 +38,23 @@ class HeadingHold:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the integral (a new walk starts with the heading it has)."""
+        """Forget the integral and the start heading (the next yaw is the new start heading)."""
         self._integral = 0.0
+        self._last_yaw: float | None = None
+        self._error = 0.0
+
+    def error(self, yaw: float) -> float:
+        """The yaw [rad] of this tick relative to the start heading, unwrapped (continuous)."""
+        if self._last_yaw is not None:
+            self._error += wrap_angle(yaw - self._last_yaw)
+        self._last_yaw = yaw
+        return self._error
 
     def offset(self, yaw: float) -> float:
-        """Stride offset [m] for this tick's yaw [rad] (positive: turn right)."""
-        integral = self._integral + yaw * self.t_s
-        raw = self.kp * yaw + self.ki * integral
+        """Stride offset [m] for this tick's measured yaw theta_N,m,z [rad] (positive: turn right)."""
+        error = self.error(yaw)
+        integral = self._integral + error * self.t_s
+        raw = self.kp * error + self.ki * integral
         if abs(raw) <= self.limit:
             self._integral = integral
             return raw

@@ -1,0 +1,82 @@
+"""NBT heading hold: the yaw error is unwrapped relative to the start heading (nbt_steering.heading)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nbt_common.params import CONFIG_DIR, load
+from nbt_steering.core import SteeringParams
+from nbt_steering.heading import HeadingHold, wrap_angle
+
+NBT = load(SteeringParams, "steering", CONFIG_DIR / "steering.yaml")
+MAX_STEP_RAD = 3.0
+"""Largest yaw change per tick in these tests (unwrapping needs < pi)."""
+
+angles = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
+steps = st.lists(st.floats(min_value=-MAX_STEP_RAD, max_value=MAX_STEP_RAD, allow_nan=False), min_size=1, max_size=200)
+
+
+def nbt_hold() -> HeadingHold:
+    return HeadingHold(NBT.heading_gain, NBT.heading_integral_gain, NBT.heading_max_offset, NBT.t_s)
+
+
+def true_headings(start: float, deltas: list[float]) -> np.ndarray:
+    """A continuous heading [rad]: ``start`` then one of ``deltas`` per tick."""
+    return start + np.concatenate(([0.0], np.cumsum(deltas)))
+
+
+@given(angles)
+def test_wrap_angle_is_in_range_and_differs_by_whole_turns(angle: float) -> None:
+    wrapped = wrap_angle(angle)
+    assert -math.pi <= wrapped <= math.pi
+    turns = (angle - wrapped) / math.tau
+    assert turns == pytest.approx(round(turns), abs=1e-9)
+    assert wrap_angle(wrapped) == wrapped
+
+
+@given(start=angles, deltas=steps)
+def test_unwrapped_error_round_trips_the_true_heading(start: float, deltas: list[float]) -> None:
+    """Feeding the wrapped measurement of a continuous heading gives back that heading minus the
+    start heading, however many times it crosses +-pi."""
+    heading = true_headings(start, deltas)
+    hold = nbt_hold()
+    errors = np.array([hold.error(wrap_angle(h)) for h in heading])
+    np.testing.assert_allclose(errors, heading - heading[0], atol=1e-9)
+
+
+@given(start=angles, deltas=steps)
+def test_error_is_continuous_and_independent_of_whole_turns(start: float, deltas: list[float]) -> None:
+    """Each tick's error moves by exactly the heading's change (no 2 pi jumps at +-pi), and a
+    measurement that reports the same heading plus whole turns gives the same errors."""
+    heading = true_headings(start, deltas)
+    hold, shifted = nbt_hold(), nbt_hold()
+    errors = np.array([hold.error(wrap_angle(h)) for h in heading])
+    errors_shifted = np.array([shifted.error(h + 4 * math.tau) for h in heading])
+    np.testing.assert_allclose(np.diff(errors), deltas, atol=1e-9)
+    np.testing.assert_allclose(errors_shifted, errors, atol=1e-9)
+
+
+def test_a_turn_through_pi_keeps_the_correction_on_the_same_side() -> None:
+    """A left turn from the start heading pi - 0.2 past +pi (the measurement jumps to -pi): the
+    offset stays positive (turn right) and grows, where the wrapped yaw flipped it negative."""
+    start = math.pi - 0.2
+    heading = start + np.linspace(0.0, 0.4, 41)  # ends 0.2 rad past +pi
+    hold = nbt_hold()
+    offsets = np.array([hold.offset(wrap_angle(h)) for h in heading])
+    assert wrap_angle(heading[-1]) < 0.0  # the measurement did wrap
+    assert offsets[0] == 0.0  # the start heading
+    assert np.all(offsets[1:] > 0.0)
+    assert np.all(np.diff(offsets) >= 0.0)
+    assert offsets[-1] == NBT.heading_max_offset  # 0.4 rad x 0.05 m/rad: saturated
+
+
+def test_the_start_heading_is_the_reference_not_zero() -> None:
+    """A walk that starts facing 2 rad holds 2 rad: no offset while the heading stays there."""
+    hold = nbt_hold()
+    assert [hold.offset(2.0) for _ in range(100)] == [0.0] * 100
+    assert hold.offset(2.1) == pytest.approx(NBT.heading_gain * 0.1 + NBT.heading_integral_gain * 0.1 * NBT.t_s)

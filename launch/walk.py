@@ -56,7 +56,8 @@ DRIVER_NAMES = {SIM_BRIDGE: "sim_bridge", "nbt_sim_bridge.mock_driver": "mock_dr
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--duration", type=float, default=30.0, help="simulated seconds to run (default 30)")
+    p.add_argument("--duration", type=float, default=30.0,
+                   help="simulated seconds to run (default 30; between two ticks: up to the next tick)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed (default 0)")
     p.add_argument("--v-d", type=float, default=None, help="walk velocity V_D [m/s] (default: config/supervisor.yaml)")
     view = p.add_mutually_exclusive_group()
@@ -99,6 +100,13 @@ def _push(text: str) -> Push:
         return parse_push(text)
     except DisturbanceError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def end_tick_ns(duration_s: float, t_s: float) -> int:
+    """The run's last tick [ns]: the first tick k t_s at or after ``duration_s`` (the monitor
+    only sees whole ticks, so a run would otherwise wait for a time that never comes)."""
+    tick_ns = round(t_s * 1e9)
+    return -(-round(duration_s * 1e9) // tick_ns) * tick_ns
 
 
 def overrides(args: argparse.Namespace) -> dict:
@@ -155,6 +163,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     with exit_on_config_error("walk"):
         t_s = load(SupervisorParams, "supervisor", CONFIG_DIR / "supervisor.yaml").t_s
+    end_ns = end_tick_ns(args.duration, t_s)
+    if end_ns != round(args.duration * 1e9):
+        print(f"[launch] --duration {args.duration:g} s is not a whole number of ticks (t_s = {t_s:g} s): "
+              f"running to the next tick, {end_ns / 1e9:g} s", file=sys.stderr)
     wall_timeout = args.wall_timeout if args.wall_timeout is not None else 60.0 + 20.0 * args.duration
     stop = stop_on_signals()
     with tempfile.TemporaryDirectory(prefix="nbt_walk_") as tmp:
@@ -164,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         first_argv = {n.name: list(n.argv) for n in group.nodes}
         context = Context()
         rclpy.init(context=context)
-        monitor = Monitor(context, t_s, args.duration)
+        monitor = Monitor(context, t_s, end_ns / 1e9)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
         started = time.monotonic()
@@ -186,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
         timed_out = False
         died: list[str] = []
         try:
-            while not stop and monitor.sim_ns < args.duration * 1e9:
+            while not stop and monitor.sim_ns < end_ns:
                 executor.spin_once(timeout_sec=0.05)
                 dead = group.poll()
                 died += [n.name for n in dead]

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from nbt_common.params import CONFIG_DIR, load
 from nbt_steering.core import SteeringParams
-from nbt_steering.heading import HeadingHold, wrap_angle
+from nbt_steering.heading import HeadingHold
 
 NBT = load(SteeringParams, "steering", CONFIG_DIR / "steering.yaml")
 MAX_STEP_RAD = 3.0
@@ -21,6 +21,11 @@ angles = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
 steps = st.lists(st.floats(min_value=-MAX_STEP_RAD, max_value=MAX_STEP_RAD, allow_nan=False), min_size=1, max_size=200)
 
 
+def wrap_angle(angle: float) -> float:
+    """What the IMU's yaw reports for heading ``angle`` [rad]: atan2's range [-pi, pi]."""
+    return math.remainder(angle, math.tau)
+
+
 def nbt_hold() -> HeadingHold:
     return HeadingHold(NBT.heading_gain, NBT.heading_integral_gain, NBT.heading_max_offset, NBT.t_s)
 
@@ -28,15 +33,6 @@ def nbt_hold() -> HeadingHold:
 def true_headings(start: float, deltas: list[float]) -> np.ndarray:
     """A continuous heading [rad]: ``start`` then one of ``deltas`` per tick."""
     return start + np.concatenate(([0.0], np.cumsum(deltas)))
-
-
-@given(angles)
-def test_wrap_angle_is_in_range_and_differs_by_whole_turns(angle: float) -> None:
-    wrapped = wrap_angle(angle)
-    assert -math.pi <= wrapped <= math.pi
-    turns = (angle - wrapped) / math.tau
-    assert turns == pytest.approx(round(turns), abs=1e-9)
-    assert wrap_angle(wrapped) == wrapped
 
 
 @given(start=angles, deltas=steps)
@@ -59,6 +55,16 @@ def test_error_is_continuous_and_independent_of_whole_turns(start: float, deltas
     errors_shifted = np.array([shifted.error(h + 4 * math.tau) for h in heading])
     np.testing.assert_allclose(np.diff(errors), deltas, atol=1e-9)
     np.testing.assert_allclose(errors_shifted, errors, atol=1e-9)
+
+
+@given(start=st.floats(min_value=-1.0, max_value=1.0), deltas=st.lists(st.floats(min_value=-0.01, max_value=0.01),
+                                                                         min_size=1, max_size=200))
+def test_without_a_wrap_the_error_is_exactly_yaw_minus_the_start(start: float, deltas: list[float]) -> None:
+    """Inside (-pi, pi) nothing is unwrapped: the error is yaw - start heading to the bit (no sum
+    of increments whose round-off would build up over a long walk)."""
+    heading = true_headings(start, deltas)
+    hold = nbt_hold()
+    assert [hold.error(h) for h in heading] == [h - heading[0] for h in heading]
 
 
 def test_a_turn_through_pi_keeps_the_correction_on_the_same_side() -> None:

@@ -8,21 +8,17 @@ targets: left feet land further forward and right feet further back for a left t
 The yaw error is the heading relative to the heading at the start of the walk (the first yaw
 after a reset: x of {0} is the direction the robot faced when it started, and an IMU's yaw may
 start anywhere, docs/hardware_interface.md), unwrapped: the measured yaw comes in wrapped to
-[-pi, pi] (atan2), so each tick adds the wrapped change since the last tick. The error is then
-continuous through +-pi and counts whole turns, and a robot facing backwards keeps being turned
-the same way instead of being pushed on round.
+[-pi, pi] (atan2), so a jump of about 2 pi between two ticks is counted as a whole turn and
+added back. The error is then continuous through +-pi and counts whole turns, and a robot facing
+backwards keeps being turned the same way instead of being pushed on round. Without a wrap the
+error is exactly yaw - start heading (no round-off builds up).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["HeadingHold", "wrap_angle"]
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` [rad] wrapped to [-pi, pi]: ``angle`` minus the nearest whole number of turns."""
-    return math.remainder(angle, math.tau)
+__all__ = ["HeadingHold"]
 
 
 class HeadingHold:
@@ -40,15 +36,17 @@ class HeadingHold:
     def reset(self) -> None:
         """Forget the integral and the start heading (the next yaw is the new start heading)."""
         self._integral = 0.0
-        self._last_yaw: float | None = None
-        self._error = 0.0
+        self._start_yaw: float | None = None
+        self._last_yaw = 0.0
+        self._turns = 0
 
     def error(self, yaw: float) -> float:
         """The yaw [rad] of this tick relative to the start heading, unwrapped (continuous)."""
-        if self._last_yaw is not None:
-            self._error += wrap_angle(yaw - self._last_yaw)
+        if self._start_yaw is None:
+            self._start_yaw = self._last_yaw = yaw
+        self._turns += round((self._last_yaw - yaw) / math.tau)  # the measurement wrapped
         self._last_yaw = yaw
-        return self._error
+        return yaw - self._start_yaw + math.tau * self._turns
 
     def offset(self, yaw: float) -> float:
         """Stride offset [m] for this tick's measured yaw theta_N,m,z [rad] (positive: turn right)."""

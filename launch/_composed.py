@@ -6,18 +6,25 @@
 Same nodes, parameters and lockstep protocol as the multi-process graph; each node reads
 ``config/<node>.yaml`` followed by the given params files. For debugging and for measuring
 how much of a tick the process boundaries cost (issue 6, ``rtf_composed``).
+
+Topics produced in the process go from node to node as Python objects through the
+intra-process bus (nbt_common.intra_process), and on DDS only to subscribers outside the
+process; publishers outside the process on those topics are not heard. ``NBT_INTRA_PROCESS=0``
+sends everything through rclpy and DDS instead (for comparison, bench/graph.py).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
 
+from nbt_common import intra_process
 from nbt_common.node_runtime import close_nodes, load_params, spin_nodes, stop_on_signals
 from nbt_common.params import CONFIG_DIR
 from nbt_model.node import ModelNode
@@ -54,6 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     stop = stop_on_signals()
     context = Context()
     rclpy.init(context=context)
+    if os.environ.get("NBT_INTRA_PROCESS", "1") != "0":
+        intra_process.enable(context)
     nodes = []
     try:
         # control nodes first, the driver (which starts the ticks) last

@@ -37,16 +37,24 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from nbt_common.lockstep import Tick, TickSync
+from nbt_common import intra_process
 from nbt_common.feet_cdr import stamp_of
+from nbt_common.intra_process import publisher, subscription
+from nbt_common.lockstep import Tick, TickSync
 from nbt_common.messages import MessageError, stamp_to_ns
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load
 from nbt_common.topics import Topic
 
 __all__ = [
     "NodeFactory", "RateLimitedLog", "TickedInputs", "first_tick_ns", "publisher", "parse_args", "node_kwargs", "run",
-    "stop_on_signals", "spin_nodes",
+    "stop_on_signals", "spin_nodes", "subscription",
 ]
+
+SPIN_TIMEOUT_S = 0.05
+"""Longest wait of the spin loop for work [s]: how soon it sees the stop flag."""
+DELIVERY_BUDGET_S = 0.01
+"""Composed mode: wall time [s] the spin loop delivers in-process messages before the executor
+gets a turn (timers, DDS, the stop flag; lockstep keeps the FIFO busy without end)."""
 
 
 class NodeFactory(Protocol):
@@ -129,13 +137,17 @@ def stop_on_signals() -> list[int]:
 
 
 def spin_nodes(nodes: Sequence[Node], context: Context, stop: list[int]) -> None:
-    """Spin nodes on one executor until ``stop`` is non-empty or the context shuts down."""
+    """Spin nodes on one executor until ``stop`` is non-empty or the context shuts down; in
+    composed mode (the context has an intra-process bus) drain the bus between executor turns."""
     executor = make_executor(context)
     for node in nodes:
         executor.add_node(node)
+    bus = intra_process.bus_of(context)
     try:
         while context.ok() and not stop:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.0 if bus is not None and bus.pending else SPIN_TIMEOUT_S)
+            if bus is not None:
+                bus.deliver(DELIVERY_BUDGET_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -197,11 +209,6 @@ class RateLimitedLog:
         self._last[kind] = now
 
 
-def publisher(node: Node, topic: Topic) -> Any:
-    """A publisher for ``topic`` with its type and QoS from nbt_common.topics."""
-    return node.create_publisher(topic.type, topic.name, topic.qos)
-
-
 _INVALID = object()
 
 
@@ -243,8 +250,7 @@ class TickedInputs:
         self._on_tick, self._on_skip, self._reject = on_tick, on_skip, reject
         self._last_valid: dict[str, Any] = dict(seeds or {})
         self.subscriptions = [
-            node.create_subscription(topic.type, topic.name, self._callback(name, topic, decode, name in raw),
-                                     topic.qos, raw=name in raw)
+            subscription(node, topic, self._callback(name, topic, decode, name in raw), raw=name in raw)
             for name, (topic, decode) in inputs.items()
         ]
 

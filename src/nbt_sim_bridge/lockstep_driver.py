@@ -33,7 +33,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from nbt_common import LEGS, messages, topics
-from nbt_common.node_runtime import RateLimitedLog, publisher
+from nbt_common.node_runtime import RateLimitedLog, publisher, subscription
 from nbt_common.params import param
 from nbt_common.ros_params import declare_parameter_set
 from nbt_model.geometry import DESCRIPTION, LEFT_LEGS, LEG_JOINT_NAMES, joint_names
@@ -155,8 +155,7 @@ class DriverNode(Node):
             topics.JOINT_STATES, topics.IMU, topics.ODOM, topics.CLOCK, topics.ROBOT_DESCRIPTION,
             *topics.FOOT_LOAD.values())}
         self._pub[topics.ROBOT_DESCRIPTION.name].publish(messages.encode_string(URDF_PATH.read_text()))
-        self.create_subscription(topics.JOINT_COMMANDS.type, topics.JOINT_COMMANDS.name, self._on_command,
-                                 topics.JOINT_COMMANDS.qos)
+        subscription(self, topics.JOINT_COMMANDS, self._on_command)
         self._started = False
         self._deadline = time.monotonic() + params.startup_timeout_s
         if params.mode == "lockstep":
@@ -250,7 +249,7 @@ class DriverNode(Node):
 
     def _check_deadline(self) -> None:
         if not self._started:
-            if self.count_subscribers(topics.JOINT_STATES.name) >= self.params.startup_subscribers:
+            if self._pub[topics.JOINT_STATES.name].get_subscription_count() >= self.params.startup_subscribers:
                 self._start()
             elif time.monotonic() > self._deadline:
                 self.reject("startup", f"fewer than {self.params.startup_subscribers} /joint_states "

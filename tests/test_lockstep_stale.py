@@ -12,21 +12,34 @@ INPUTS = ("theta", "load", "a_b")
 STAMPED = ("theta", "load")
 
 
-def supervisor_like() -> TickSync:
-    return TickSync(INPUTS, stamped=STAMPED, seeds={"a_b": "seed"})
+class DriverClock:
+    """The node's clock: t_k of the newest tick the driver published [ns]."""
+
+    def __init__(self) -> None:
+        self.ns = 0
+
+    def publish(self, k: int) -> int:
+        self.ns = max(self.ns, k * T_S_NS)
+        return k * T_S_NS
+
+
+def supervisor_like(clock: DriverClock | None = None) -> TickSync:
+    clock = clock or DriverClock()
+    return TickSync(INPUTS, stamped=STAMPED, seeds={"a_b": "seed"}, tick_ns=T_S_NS, clock_ns=lambda: clock.ns)
 
 
 def test_a_stopped_stamped_input_is_given_up_after_the_lag() -> None:
-    sync = supervisor_like()
+    clock = DriverClock()
+    sync = supervisor_like(clock)
     for k in range(3):  # the load stops after tick 0
-        sync.push("theta", f"theta{k}", k * T_S_NS)
+        sync.push("theta", f"theta{k}", clock.publish(k))
         if k == 0:
             sync.push("load", "load0", 0)
     assert sync.pop().values == {"theta": "theta0", "load": "load0", "a_b": "seed"}
     sync.push("a_b", "a_b0")
     assert sync.pop() is None
     assert sync.pop_stale(3) is None  # only 2 ticks waiting
-    sync.push("theta", "theta3", 3 * T_S_NS)
+    sync.push("theta", "theta3", clock.publish(3))
     tick = sync.pop_stale(3)
     assert tick is not None and tick.stamp_ns == T_S_NS and tick.stale == frozenset({"load"})
     assert tick.values == {"theta": "theta1", "a_b": "a_b0"}
@@ -46,10 +59,11 @@ def test_an_order_paired_input_is_never_given_up() -> None:
 @given(n_ticks=st.integers(1, 20), lost=st.sets(st.integers(0, 19)), lag=st.integers(1, 4))
 def test_a_late_load_never_shifts_the_pairing(n_ticks: int, lost: set[int], lag: int) -> None:
     """Loads lost for some ticks: every tick is still returned once, in order, stamps agreeing."""
-    sync = supervisor_like()
+    clock = DriverClock()
+    sync = supervisor_like(clock)
     out = []
     for k in range(n_ticks):
-        sync.push("theta", f"theta{k}", k * T_S_NS)
+        sync.push("theta", f"theta{k}", clock.publish(k))
         if k not in lost:
             sync.push("load", f"load{k}", k * T_S_NS)
         sync.push("a_b", f"a_b{k}")

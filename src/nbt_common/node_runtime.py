@@ -40,7 +40,7 @@ from rclpy.parameter import Parameter
 from nbt_common import intra_process
 from nbt_common.feet_cdr import stamp_of
 from nbt_common.intra_process import publisher, subscription
-from nbt_common.lockstep import Tick, TickSync
+from nbt_common.lockstep import DUPLICATE, HISTORY, Tick, TickSync
 from nbt_common.messages import MessageError, stamp_to_ns
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load
 from nbt_common.topics import Topic
@@ -216,14 +216,21 @@ class TickedInputs:
     """Subscriptions that feed one :class:`TickSync`; ``on_tick`` runs for every complete tick.
 
     ``inputs`` maps an input name to (topic, decode); ``decode(msg)`` returns the value the node
-    needs or raises :class:`MessageError`. A rejected message still fills its tick's slot (the
-    lockstep pairing must not slip): the tick gets the input's last valid value, or is skipped
-    (``on_skip(stamp_ns)``) when there is none yet. Rejections are logged through ``reject``.
-    Stamped topics (``topic.stamped``) pair by ``header.stamp`` as well as by order. Inputs
-    named in ``raw`` are subscribed with ``raw=True``: ``decode`` gets the CDR bytes (the fast
-    foot-signal codec, nbt_common.feet_cdr). Stamped messages older than ``first_tick_ns`` are
-    dropped before pairing (counted in :attr:`history_dropped`): a node restarted mid-run starts at
-    the tick its restarted peers start at, and its peers' older history never enters a FIFO.
+    needs or raises :class:`MessageError`. Rejections are logged through ``reject``, by kind.
+    A rejected unstamped message takes no slot: our producers validate before they publish, so
+    it can only come from another process, and a slot taken by it would slip the pairing by
+    order for good. A rejected stamped message whose stamp is an awaited tick stands in for
+    that tick (``valid=False``; a valid message of the same tick replaces it) and the tick gets
+    the input's last valid value; before there is one it takes no slot either. Stamped topics
+    (``topic.stamped``) pair by ``header.stamp`` as well as by order, and a stamp that cannot be
+    an awaited tick is dropped before pairing (nbt_common.lockstep: ``past_stamp``,
+    ``foreign_stamp``, ``duplicate_stamp`` are logged through ``reject``). ``tick_ns`` is t_s
+    [ns] (default: the node's ``t_s`` parameter); the node's clock (sim time, the driver's
+    /clock) bounds the ticks it may step. Inputs named in ``raw`` are subscribed with
+    ``raw=True``: ``decode`` gets the CDR bytes (the fast foot-signal codec, nbt_common.feet_cdr).
+    Stamped messages older than ``first_tick_ns`` are dropped before pairing (counted in
+    :attr:`history_dropped`, not logged): a node restarted mid-run starts at the tick its
+    restarted peers start at, and its peers' older history never enters a FIFO.
     With ``stale_after_ticks``, a stamped input that has fallen that many ticks behind the others
     is given up for the waiting ticks (:meth:`TickSync.pop_stale`): ``on_tick`` gets them with
     the input's last valid value (if any) and its name in ``Tick.stale``.
@@ -237,39 +244,54 @@ class TickedInputs:
         reject: RateLimitedLog,
         *,
         seeds: dict[str, Any] | None = None,
-        on_skip: Callable[[int | None], None] | None = None,
         raw: Collection[str] = (),
         first_tick_ns: int = 0,
         stale_after_ticks: int | None = None,
+        tick_ns: int | None = None,
     ) -> None:
         stamped = [name for name, (topic, _) in inputs.items() if topic.stamped]
-        self.first_tick_ns = first_tick_ns
         self.stale_after_ticks = stale_after_ticks
-        self.history_dropped = 0
-        self.sync = TickSync(inputs, stamped=stamped, seeds=seeds)
-        self._on_tick, self._on_skip, self._reject = on_tick, on_skip, reject
+        if tick_ns is None:
+            tick_ns = round(node.get_parameter("t_s").value * 1e9)
+        clock = node.get_clock()
+        self.sync = TickSync(inputs, stamped=stamped, seeds=seeds, tick_ns=tick_ns, first_tick_ns=first_tick_ns,
+                             clock_ns=lambda: clock.now().nanoseconds)
+        self._on_tick, self._reject = on_tick, reject
         self._last_valid: dict[str, Any] = dict(seeds or {})
         self.subscriptions = [
             subscription(node, topic, self._callback(name, topic, decode, name in raw), raw=name in raw)
             for name, (topic, decode) in inputs.items()
         ]
 
+    @property
+    def first_tick_ns(self) -> int:
+        return self.sync.first_tick_ns
+
+    @property
+    def history_dropped(self) -> int:
+        """Stamped messages dropped for being older than ``first_tick_ns``."""
+        return self.sync.dropped[HISTORY]
+
     def _callback(self, name: str, topic: Topic, decode: Callable[[Any], Any], raw: bool) -> Callable[[Any], None]:
         def receive(msg: Any) -> None:
+            valid = True
             try:
                 value = decode(msg)
             except MessageError as exc:
                 self._reject(exc.kind, f"{topic.name}: {exc}")
-                value = _INVALID
+                if not topic.stamped or name not in self._last_valid:
+                    return  # no slot: see the class docstring
+                value, valid = _INVALID, False
             stamp = None
             if topic.stamped:
                 stamp = stamp_of(msg) if raw else stamp_to_ns(msg.header.stamp)
                 if stamp is None:  # too short to hold a stamp: cannot be paired at all
                     return
-                if stamp < self.first_tick_ns:  # before this node's first tick (a restart)
-                    self.history_dropped += 1
-                    return
-            self.sync.push(name, value, stamp)
+            refused = self.sync.push(name, value, stamp, valid=valid)
+            if refused is not None and refused != HISTORY:
+                what = "a second message for a waiting tick" if refused == DUPLICATE else "no tick awaited here"
+                self._reject(refused, f"{topic.name}: stamp {stamp} ns is {what} (last tick stepped "
+                                      f"{self.sync.last_stamp_ns} ns, clock {self.sync.window().clock_ns} ns)")
             self._drain()
         return receive
 
@@ -283,16 +305,9 @@ class TickedInputs:
         while (tick := self._next()) is not None:
             values = dict(tick.values)
             values.update((n, self._last_valid[n]) for n in tick.stale if n in self._last_valid)
-            complete = True
             for name, value in values.items():
-                if value is _INVALID:
-                    if name in self._last_valid:
-                        values[name] = self._last_valid[name]
-                    else:
-                        complete = False
+                if value is _INVALID:  # a stand-in: admitted only once a valid value exists
+                    values[name] = self._last_valid[name]
                 else:
                     self._last_valid[name] = value
-            if complete:
-                self._on_tick(Tick(tick.stamp_ns, values, tick.stale))
-            elif self._on_skip is not None:
-                self._on_skip(tick.stamp_ns)
+            self._on_tick(Tick(tick.stamp_ns, values, tick.stale))

@@ -44,6 +44,8 @@ __all__ = ["CDR_LE_HEADER", "encode_feet_cdr", "decode_feet_cdr", "stamp_of"]
 CDR_LE_HEADER = b"\x00\x01\x00\x00"
 """Encapsulation: plain CDR, little endian."""
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
+_STAMP_END = 12
+"""Byte after header.stamp."""
 
 
 class _Writer:
@@ -66,9 +68,27 @@ class _Writer:
         self.u32(len(data))
         self.buf += data
 
-    def doubles(self, values) -> None:
+    def block(self, rows: np.ndarray) -> None:
+        """Consecutive structs of float64, one per row."""
         self.align(8)
-        self.buf += struct.pack(f"<{len(values)}d", *values)
+        self.buf += rows.astype("<f8", copy=False).tobytes()
+
+
+def _fixed_part() -> bytes:
+    """What follows header.stamp in every message encoded here, up to the transforms: frame_id
+    BASE_FRAME, joint_names FOOT_NAMES, one point, its transform count (without the padding)."""
+    w = _Writer()
+    w.buf += bytes(_STAMP_END - len(CDR_LE_HEADER))
+    w.string(BASE_FRAME)
+    w.u32(len(FOOT_NAMES))
+    for name in FOOT_NAMES:
+        w.string(name)
+    w.u32(1)  # one point
+    w.u32(len(FOOT_NAMES))
+    return bytes(w.buf[_STAMP_END:])
+
+
+_FIXED = _fixed_part()
 
 
 def encode_feet_cdr(
@@ -87,22 +107,18 @@ def encode_feet_cdr(
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     w.i32(sec)
     w.u32(nanosec)
-    w.string(BASE_FRAME)
-    w.u32(len(FOOT_NAMES))
-    for name in FOOT_NAMES:
-        w.string(name)
-    w.u32(1)  # one point
-    w.u32(4)
-    for row in p.tolist():
-        w.doubles((*row, *_IDENTITY))
+    w.buf += _FIXED
+    transforms = np.empty((4, 7))
+    transforms[:, :3], transforms[:, 3:] = p, _IDENTITY
+    w.block(transforms)
     for name, values in (("velocities", velocities), ("accelerations", accelerations)):
         if values is None:
             w.u32(0)
             continue
-        rep = thesis_to_rep(_array(f"feet.{name}", values, (4, 3)))
+        twists = np.zeros((4, 6))
+        twists[:, :3] = thesis_to_rep(_array(f"feet.{name}", values, (4, 3)))
         w.u32(4)
-        for row in rep.tolist():
-            w.doubles((*row, 0.0, 0.0, 0.0))
+        w.block(twists)
     w.i32(duration.sec)
     w.u32(duration.nanosec)
     return bytes(w.buf)
@@ -165,21 +181,26 @@ def decode_feet_cdr(data: bytes, what: str = "feet") -> FootSignal:
     """CDR bytes of a MultiDOFJointTrajectory -> FootSignal (as ``messages.decode_feet``)."""
     r = _Reader(data, what)
     sec, nanosec = r.i32(), r.u32()
-    r.string()  # frame_id
-    names = [r.string() for _ in range(r.count(64))]
-    order = _order(what, names, FOOT_NAMES)
-    n_points = r.count(64)
-    if n_points != 1:
-        raise WrongSize(what, f"expected exactly 1 point, got {n_points}")
-    n = r.count(64)
-    if n != len(names):
-        raise WrongSize(what, f"{n} transforms for {len(names)} names")
+    if data.startswith(_FIXED, _STAMP_END):  # as encoded here: the names need no parsing
+        r.pos += len(_FIXED)
+        order: list[int] | slice = slice(None)
+        n = len(FOOT_NAMES)
+    else:
+        r.string()  # frame_id
+        names = [r.string() for _ in range(r.count(64))]
+        order = _order(what, names, FOOT_NAMES)
+        n_points = r.count(64)
+        if n_points != 1:
+            raise WrongSize(what, f"expected exactly 1 point, got {n_points}")
+        n = r.count(64)
+        if n != len(names):
+            raise WrongSize(what, f"{n} transforms for {len(names)} names")
     transforms = r.block(n, 7)
     rates = []
     for field in ("velocities", "accelerations"):
         k = r.count(64)
-        if k not in (0, len(names)):
-            raise WrongSize(what, f"{k} {field} for {len(names)} names")
+        if k not in (0, n):
+            raise WrongSize(what, f"{k} {field} for {n} names")
         rates.append(r.block(k, 6) if k else None)
     d_sec, d_nanosec = r.i32(), r.u32()
     duration = (d_sec * 1_000_000_000 + d_nanosec) / 1e9

@@ -21,14 +21,17 @@ R_REP_FROM_THESIS = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0
 """Rotation taking thesis {xx0} coordinates to REP 103 ``{leg}_shoulder`` coordinates."""
 R_REP_FROM_THESIS.setflags(write=False)
 
+# The same maps as an axis permutation and signs: exact (a sign flip, unlike a product with
+# R_REP_FROM_THESIS, keeps -0.0) and cheaper than stacking columns.
+_TO_REP_AXES, _TO_REP_SIGNS = [1, 2, 0], np.array([-1.0, 1.0, -1.0])
+_TO_THESIS_AXES, _TO_THESIS_SIGNS = [2, 0, 1], np.array([-1.0, -1.0, 1.0])
+
 
 def thesis_to_rep(p: ArrayLike) -> np.ndarray:
     """{xx0} -> ``{leg}_shoulder``: points or vectors of shape (..., 3) [m] (or [m/s] ...)."""
-    p = np.asarray(p, dtype=float)
-    return np.stack((-p[..., 1], p[..., 2], -p[..., 0]), axis=-1)
+    return np.asarray(p, dtype=float)[..., _TO_REP_AXES] * _TO_REP_SIGNS
 
 
 def rep_to_thesis(p: ArrayLike) -> np.ndarray:
     """``{leg}_shoulder`` -> {xx0}: inverse of :func:`thesis_to_rep`, shape (..., 3)."""
-    p = np.asarray(p, dtype=float)
-    return np.stack((-p[..., 2], -p[..., 0], p[..., 1]), axis=-1)
+    return np.asarray(p, dtype=float)[..., _TO_THESIS_AXES] * _TO_THESIS_SIGNS

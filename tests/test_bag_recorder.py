@@ -24,6 +24,7 @@ from test_bag_compat import assert_bag_compatible
 
 from nbt_common import topics as graph
 from nbt_model.urdf_gen import URDF_PATH
+from nbt_tools.cdr import odometry_pose
 from nbt_tools.cli import main as nbt_main
 from nbt_tools.reader import read_decoded, read_info, read_messages
 from nbt_tools.recover import recover
@@ -59,14 +60,23 @@ def _spin_until(executor: SingleThreadedExecutor, done: Callable[[], bool]) -> N
         executor.spin_once(timeout_sec=0.05)
 
 
-def test_recorder_writes_what_was_published_and_the_tf_tree(tmp_path: Path, context: Context) -> None:
+@pytest.mark.parametrize("batched", [False, True], ids=["spun", "take_all"])
+def test_recorder_writes_what_was_published_and_the_tf_tree(tmp_path: Path, context: Context, batched: bool) -> None:
+    """Spun by an executor (one callback per message) or taking batches as its process does."""
     bag = tmp_path / "recorded"
     recorder = Recorder(bag, RecorderParams(), RECORDED, context=context)
     source = Node("source", context=context)
     pubs = {t.name: source.create_publisher(t.type, t.name, t.qos) for t in RECORDED}
     executor = SingleThreadedExecutor(context=context)
-    executor.add_node(recorder)
     executor.add_node(source)
+    if not batched:
+        executor.add_node(recorder)
+
+    def recorded(name: str) -> int:
+        if batched:
+            recorder.take_all()
+        return {t.name: t.message_count for t in recorder.writer.topics}[name]
+
     published: dict[str, list[object]] = {t.name: [] for t in RECORDED}
     try:
         _spin_until(executor, lambda: all(p.get_subscription_count() for p in pubs.values()))
@@ -76,8 +86,7 @@ def test_recorder_writes_what_was_published_and_the_tf_tree(tmp_path: Path, cont
                 pubs[topic.name].publish(msg)
                 published[topic.name].append(msg)
                 count = len(published[topic.name])
-                _spin_until(executor, lambda: {t.name: t.message_count for t in recorder.writer.topics}[topic.name]
-                            >= count)
+                _spin_until(executor, lambda: recorded(topic.name) >= count)
     finally:
         recorder.close()
         executor.shutdown()
@@ -183,6 +192,10 @@ def test_recorder_process_closes_the_bag_on_sigterm(tmp_path: Path) -> None:
     counts = assert_bag_compatible(bag)
     assert {t: counts[t] for t in published} == published
     assert counts[TF_TOPIC] == published["/joint_states"] + published["/odom"]
+    # The process takes batches of many ticks (published in a burst) and handles them in
+    # arrival order: each tick's /odom is logged at that tick's /clock, which came first.
+    odom = [(r.log_time_ns, odometry_pose(r.data)[0]) for r in read_messages(bag, ["/odom"])]
+    assert len(odom) == 120 and all(log_ns == stamp_ns for log_ns, stamp_ns in odom)
 
 
 def _recoverable_end_ns(bag: Path, scratch: Path) -> int:

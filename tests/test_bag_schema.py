@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from geometry_msgs.msg import Vector3Stamped
 from hypothesis import given
@@ -191,3 +192,35 @@ def test_clock_read_straight_from_cdr() -> None:
 def test_truncated_or_big_endian_cdr_raises(data: bytes) -> None:
     with pytest.raises(cdr.CdrError):
         cdr.joint_positions(data)
+
+
+@given(names=st.lists(ros_text, max_size=6, unique=True), frame=ros_text, data=st.data())
+def test_joint_state_reader_equals_the_full_parse_and_notices_new_names(names: list[str], frame: str,
+                                                                       data: st.DataObject) -> None:
+    reader = cdr.JointStateReader()
+    for k, message_names in enumerate((names, names, [*names, "extra_joint"], names)):
+        msg = JointState(name=message_names, position=data.draw(
+            st.lists(finite, min_size=len(message_names), max_size=len(message_names))))
+        msg.header.stamp.sec, msg.header.frame_id = k, frame
+        encoded = cdr.encode("sensor_msgs/msg/JointState", msg)
+        stamp, read_names, positions = reader(encoded)
+        assert (stamp, dict(zip(read_names, positions.tolist()))) == cdr.joint_positions(encoded)
+
+
+def test_joint_state_reader_rejects_a_message_cut_short_after_a_good_one() -> None:
+    reader = cdr.JointStateReader()
+    good = cdr.encode("sensor_msgs/msg/JointState", JointState(name=["a", "b"], position=[1.0, 2.0]))
+    assert reader(good)[2].tolist() == [1.0, 2.0]
+    with pytest.raises(cdr.CdrError):
+        reader(good[:-12])  # the last position cut (8 bytes of empty velocity, effort lengths after it)
+
+
+def test_tf_layout_writes_only_stamps_and_poses_into_its_template() -> None:
+    layout = cdr.TfMessageLayout([("base_link", "lf_shoulder"), ("odom", "base_link")])
+    poses = [[0.1, 0.2, 0.3, 0.0, 0.0, 0.6, 0.8], [1.0, -2.0, 0.5, 0.0, 0.0, 0.0, 1.0]]
+    for time_ns in (1_250_000_000, 7):
+        transforms = [{"header": {"stamp": {"sec": time_ns // 10**9, "nanosec": time_ns % 10**9}, "frame_id": parent},
+                       "child_frame_id": child,
+                       "transform": {"translation": dict(zip("xyz", pose[:3])), "rotation": dict(zip("xyzw", pose[3:]))}}
+                      for (parent, child), pose in zip(layout.frames, poses)]
+        assert layout.encode_ns(time_ns, np.array(poses)) == cdr.encode(cdr.TF_MESSAGE, {"transforms": transforms})

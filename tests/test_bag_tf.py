@@ -81,3 +81,48 @@ def test_continuous_and_prismatic_joints() -> None:
         {"spin": 3.0, "slide": 0.25}, 0)}
     assert by_child["wheel"]["rotation"]["z"] == pytest.approx(math.sin(1.5))
     assert by_child["slider"]["translation"]["x"] == pytest.approx(0.25)
+
+
+def _pinocchio_relative(urdf: str, q_by_joint: dict[str, float], parent: str, child: str) -> pinocchio.SE3:
+    """parent -> child by Pinocchio's forward kinematics of the whole URDF (the reference)."""
+    model = pinocchio.buildModelFromXML(urdf)
+    data = model.createData()
+    q = pinocchio.neutral(model)
+    for name, value in q_by_joint.items():
+        jid = model.getJointId(name)
+        start, nq = model.idx_qs[jid], model.nqs[jid]
+        q[start:start + nq] = (math.cos(value), math.sin(value)) if nq == 2 else value
+    pinocchio.framesForwardKinematics(model, data, q)
+    frame = {link: model.getFrameId(link, pinocchio.FrameType.BODY) for link in (parent, child)}
+    return data.oMf[frame[parent]].actInv(data.oMf[frame[child]])
+
+
+vector = st.tuples(*[st.floats(-2.0, 2.0)] * 3)
+
+
+@given(joint_type=st.sampled_from(["revolute", "continuous", "prismatic", "fixed"]), xyz=vector, rpy=vector,
+       axis=vector.filter(lambda a: math.hypot(*a) > 0.1), value=st.floats(-3.0, 3.0))
+def test_each_transform_equals_pinocchio_forward_kinematics(joint_type: str, xyz: tuple, rpy: tuple, axis: tuple,
+                                                            value: float) -> None:
+    """origin * motion(q), for any origin, axis and joint type, as Pinocchio composes it."""
+    fmt = " ".join
+    urdf = f"""<robot name="r"><link name="base"/><link name="a"/><link name="b"/>
+      <joint name="j0" type="fixed"><parent link="base"/><child link="a"/><origin xyz="0.1 0 0" rpy="0 0.3 0"/></joint>
+      <joint name="j1" type="{joint_type}"><parent link="a"/><child link="b"/>
+        <origin xyz="{fmt(map(str, xyz))}" rpy="{fmt(map(str, rpy))}"/><axis xyz="{fmt(map(str, axis))}"/>
+        <limit lower="-4" upper="4" effort="1" velocity="1"/></joint></robot>"""
+    tree = TfTree(urdf)
+    positions = {} if joint_type == "fixed" else {"j1": value}
+    transforms = tree.static_transforms() + tree.joint_transforms(positions, 0)
+    tf = next(t for t in transforms if t["child_frame_id"] == "b")
+    expected = _pinocchio_relative(urdf, positions, "a", "b")
+    got = _se3(tf)
+    np.testing.assert_allclose(got.translation, expected.translation, atol=1e-12)
+    np.testing.assert_allclose(got.rotation, expected.rotation, atol=1e-12)
+
+
+def test_joint_with_zero_axis_or_unknown_link_raises() -> None:
+    joint = """<joint name="j" type="revolute"><parent link="a"/><child link="{child}"/><axis xyz="{axis}"/></joint>"""
+    for child, axis, match in (("b", "0 0 0", "zero axis"), ("c", "0 0 1", "link 'c'")):
+        with pytest.raises(TfTreeError, match=match):
+            TfTree(f"<robot name='r'><link name='a'/><link name='b'/>{joint.format(child=child, axis=axis)}</robot>")

@@ -9,6 +9,12 @@ the latest /clock received by the recorder's own (reliable, deep) subscription, 
 rclpy's best-effort time source sees every tick (0 before the first); the system clock when
 /clock is not among the recorded topics.
 
+The process does not spin an executor: every ``batch_period_s`` it takes all waiting messages
+from every subscription (:meth:`Recorder.take_all`) and handles them in arrival order, so it
+wakes up 50 times a second instead of some 2000 (21 messages per control tick). The queues are
+deep enough for any batch; DDS acknowledges samples on reception, not on take. Spinning the node
+in an executor works too (one message per callback, same bag).
+
 Run: ``python -m nbt_tools.recorder --output PATH [--params-file config/recorder.yaml]``.
 SIGINT or SIGTERM handles what has been received, then closes the bag (summary,
 metadata.yaml); after a SIGKILL use ``nbt bag recover PATH``.
@@ -23,24 +29,34 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
+from operator import itemgetter
 from pathlib import Path
 
+import numpy as np
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from std_msgs.msg import String
 
 from nbt_common import topics as graph
-from nbt_common.node_runtime import make_executor, stop_on_signals
+from nbt_common.node_runtime import stop_on_signals
 from nbt_common.params import CONFIG_DIR, exit_on_config_error, load, param
-from nbt_tools.cdr import TF_MESSAGE, CdrError, clock_ns, encode_tf_message, joint_positions, odometry_pose
+from nbt_tools.cdr import (
+    TF_MESSAGE,
+    CdrError,
+    JointStateReader,
+    TfMessageLayout,
+    clock_ns,
+    odometry_pose,
+    tf_message_layout,
+)
 from nbt_tools.msgdefs import type_name_of
 from nbt_tools.qos import from_rclpy
-from nbt_tools.tf_tree import TfTree, TfTreeError, transform_stamped
+from nbt_tools.tf_tree import TfTree, TfTreeError
 from nbt_tools.writer import BagError, BagWriter
 
 __all__ = ["RecorderParams", "Recorder", "TF_TOPIC", "TF_STATIC_TOPIC", "TF_TYPE", "TF_QOS",
@@ -57,7 +73,6 @@ TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability
 """tf2's QoS for /tf_static (latched)."""
 NODE_NAME = "recorder"
 REPO_ROOT = CONFIG_DIR.parent
-_SPIN_TIMEOUT_S = 0.1
 _DRAIN_QUIET_S = 0.3
 """At shutdown, stop once nothing new was written for this long [s]."""
 
@@ -71,6 +86,8 @@ class RecorderParams:
                                     unit="s", min=0.01, max=60.0)
     queue_depth: int = param(1000, "subscription queue depth per topic (messages buffered while the recorder "
                              "lags; reliability and durability follow the publisher)", min=1, max=100000)
+    batch_period_s: float = param(0.02, "wall time between two takes of every waiting message (the recorder "
+                                  "sleeps in between; a batch must fit queue_depth)", unit="s", min=0.001, max=1.0)
     niceness: int = param(0, "scheduling niceness added to the recorder process; above 0 it yields the CPU to "
                           "the control loop, but once it lags more than the publishers' history (TICK_DEPTH "
                           "ticks) messages are lost", min=0, max=19)
@@ -83,17 +100,22 @@ class Recorder(Node):
 
     def __init__(self, output: Path | str, params: RecorderParams = RecorderParams(),
                  topics: Sequence[graph.Topic] = graph.ALL_TOPICS, *, context: Context | None = None) -> None:
-        super().__init__(NODE_NAME, context=context)
+        super().__init__(NODE_NAME, context=context, start_parameter_services=False)
         self.writer = BagWriter(output, compression=params.compression,
                                 flush_interval_ns=int(round(params.flush_interval_s * 1e9)))
-        self._tf_tree: TfTree | None = None
+        self._tf: tuple[TfTree, TfMessageLayout] | None = None
+        """The URDF's tf tree and the layout of its /tf message, once a URDF is known."""
+        self._joint_states = JointStateReader()
         self._sim_time = any(t.name == graph.CLOCK.name for t in topics)
         self._clock_ns = 0
+        self._subscribed: list[tuple[str, Subscription]] = []
         for topic in topics:
             self.writer.add_topic(topic.name, type_name_of(topic.type), [from_rclpy(topic.qos)])
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(topic.qos.depth, params.queue_depth),
                              reliability=topic.qos.reliability, durability=topic.qos.durability)
-            self.create_subscription(topic.type, topic.name, partial(self._on_message, topic.name), qos, raw=True)
+            subscription = self.create_subscription(topic.type, topic.name, partial(self._on_message, topic.name), qos,
+                                                    raw=True)
+            self._subscribed.append((topic.name, subscription))
         self.writer.add_topic(TF_TOPIC, TF_TYPE, [from_rclpy(TF_QOS)])
         self.writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, [from_rclpy(TF_STATIC_QOS)])
         if params.urdf_path:
@@ -112,9 +134,9 @@ class Recorder(Node):
         except TfTreeError as exc:
             self.get_logger().error(f"no /tf from this URDF: {exc}")
             return
-        self._tf_tree = tree
-        self.writer.write(TF_STATIC_TOPIC, encode_tf_message(tree.static_transforms(self._now_ns())),
-                          self._now_ns())
+        self._tf = tree, TfMessageLayout(tree.movable_frames)
+        self.writer.write(TF_STATIC_TOPIC, TfMessageLayout(tree.static_frames).encode_ns(
+            self._now_ns(), tree.static_poses()), self._now_ns())
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if topic == graph.CLOCK.name:
@@ -124,21 +146,21 @@ class Recorder(Node):
                 self.get_logger().warning(f"unreadable /clock: {exc}", throttle_duration_sec=5.0)
         now = self._now_ns()
         self.writer.write(topic, data, now)
-        if topic == graph.JOINT_STATES.name and self._tf_tree is not None:
-            self._joint_states_to_tf(data, now)
+        if topic == graph.JOINT_STATES.name and self._tf is not None:
+            self._joint_states_to_tf(*self._tf, data, now)
         elif topic == graph.ODOM.name:
             self._odom_to_tf(data, now)
-        elif topic == graph.ROBOT_DESCRIPTION.name and self._tf_tree is None:
+        elif topic == graph.ROBOT_DESCRIPTION.name and self._tf is None:
             self._set_urdf(deserialize_message(data, String).data)
 
-    def _joint_states_to_tf(self, data: bytes, now: int) -> None:
+    def _joint_states_to_tf(self, tree: TfTree, layout: TfMessageLayout, data: bytes, now: int) -> None:
         try:
-            stamp_ns, positions = joint_positions(data)
-            transforms = self._tf_tree.joint_transforms(positions, stamp_ns)  # type: ignore[union-attr]
+            stamp_ns, names, positions = self._joint_states(data)
+            tree.set_positions(names, positions)
         except (CdrError, TfTreeError) as exc:
             self.get_logger().warning(f"joint state not turned into /tf: {exc}", throttle_duration_sec=5.0)
             return
-        self.writer.write(TF_TOPIC, encode_tf_message(transforms), now)
+        self.writer.write(TF_TOPIC, layout.encode_ns(stamp_ns, tree.joint_poses()), now)
 
     def _odom_to_tf(self, data: bytes, now: int) -> None:
         try:
@@ -146,18 +168,36 @@ class Recorder(Node):
         except CdrError as exc:
             self.get_logger().warning(f"odometry not turned into /tf: {exc}", throttle_duration_sec=5.0)
             return
-        tf = transform_stamped(frame or graph.ODOM_FRAME, child or graph.BASE_FRAME, stamp_ns, position, orientation)
-        self.writer.write(TF_TOPIC, encode_tf_message([tf]), now)
+        layout = tf_message_layout(((frame or graph.ODOM_FRAME, child or graph.BASE_FRAME),))
+        self.writer.write(TF_TOPIC, layout.encode_ns(stamp_ns, np.array([[*position, *orientation]])), now)
 
-    def drain(self, executor: Executor, quiet_s: float = _DRAIN_QUIET_S) -> None:
-        """Handle what has been received until nothing new is written for ``quiet_s`` [s]."""
-        written = -1
+    def take_all(self) -> int:
+        """Take every message waiting in the subscriptions and handle them in the order they were
+        received (rmw reception time); return how many."""
+        batch = []
+        for name, subscription in self._subscribed:
+            handle = subscription.handle
+            with handle:
+                while (taken := handle.take_message(subscription.msg_type, True)) is not None:
+                    batch.append((taken[1]["received_timestamp"], name, taken[0]))
+        batch.sort(key=itemgetter(0))
+        for _, name, data in batch:
+            self._on_message(name, data)
+        return len(batch)
+
+    def record(self, stop: list[int], period_s: float) -> None:
+        """:meth:`take_all` every ``period_s`` [s] until ``stop`` is non-empty or the context shuts down."""
+        while not stop and self.context.ok():
+            time.sleep(period_s)
+            self.take_all()
+
+    def drain(self, period_s: float, quiet_s: float = _DRAIN_QUIET_S) -> None:
+        """:meth:`take_all` every ``period_s`` [s] until nothing new arrived for ``quiet_s`` [s]."""
         last_change = time.monotonic()
         while time.monotonic() - last_change < quiet_s:
-            executor.spin_once(timeout_sec=quiet_s / 4)
-            now_written = sum(t.message_count for t in self.writer.topics)
-            if now_written != written:
-                written, last_change = now_written, time.monotonic()
+            if self.take_all():
+                last_change = time.monotonic()
+            time.sleep(period_s)
 
     def close(self) -> None:
         """Close the bag (summary and metadata.yaml) and log what was recorded."""
@@ -197,24 +237,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     rclpy.init(args=["prog", *args_all], context=context, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = None
-    executor = make_executor(context)
     try:
         try:
             node = Recorder(args.output, params, selected, context=context)
         except (BagError, OSError) as exc:
             print(f"recorder: cannot record: {exc}", file=sys.stderr)
             return 1
-        executor.add_node(node)
-        while not stop and context.ok():
-            executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
-        node.drain(executor)
-    except ExternalShutdownException:
-        pass
+        node.record(stop, params.batch_period_s)
+        node.drain(params.batch_period_s)
     finally:
         if node is not None:
             node.close()
             node.destroy_node()
-        executor.shutdown()
         context.try_shutdown()
     return 0
 

@@ -25,7 +25,7 @@ from geometry_msgs.msg import Transform, Twist, Vector3, Vector3Stamped, WrenchS
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64, Header, String, UInt8
+from std_msgs.msg import Float64, String, UInt8
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from nbt_common import LEGS
@@ -168,8 +168,15 @@ def duration_to_s(d: Duration) -> float:
     return (int(d.sec) * 1_000_000_000 + int(d.nanosec)) / 1e9
 
 
-def _header(stamp_ns: int, frame_id: str = "") -> Header:
-    return Header(stamp=ns_to_stamp(stamp_ns), frame_id=frame_id)
+def _stamped(msg, stamp_ns: int, frame_id: str = ""):
+    """``msg`` with ``header`` set in place (its default sub-messages are filled, not replaced:
+    rclpy builds every default sub-message anyway, so fewer objects are built per message)."""
+    if stamp_ns < 0:
+        raise BadValue("stamp", f"negative time {stamp_ns} ns")
+    header = msg.header
+    header.stamp.sec, header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    header.frame_id = frame_id
+    return msg
 
 
 # --- foot signals ---------------------------------------------------------------------------
@@ -194,6 +201,11 @@ def _vec(v: np.ndarray) -> Vector3:
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
+def _set_vec(target: Vector3, v: np.ndarray) -> None:
+    """Fill a message's Vector3 field in place."""
+    target.x, target.y, target.z = map(float, v)
+
+
 def _unvec(v: Vector3) -> list[float]:
     return [v.x, v.y, v.z]
 
@@ -216,9 +228,7 @@ def encode_feet(
         if values is not None:
             rep = thesis_to_rep(_array(f"feet.{name}", values, (4, 3)))
             setattr(point, field, [Twist(linear=_vec(row)) for row in rep])
-    return MultiDOFJointTrajectory(
-        header=_header(stamp_ns, BASE_FRAME), joint_names=list(FOOT_NAMES), points=[point]
-    )
+    return _stamped(MultiDOFJointTrajectory(joint_names=list(FOOT_NAMES), points=[point]), stamp_ns, BASE_FRAME)
 
 
 def decode_feet(msg: MultiDOFJointTrajectory, what: str = "feet") -> FootSignal:
@@ -279,8 +289,8 @@ def encode_joints(
 ) -> JointState:
     """Values in the order of ``names`` -> JointState (theta [rad], rates [rad/s], effort [N m])."""
     n = len(names)
-    msg = JointState(header=_header(stamp_ns), name=list(names),
-                     position=_array("joints.position", position, (n,)).tolist())
+    msg = _stamped(JointState(name=list(names), position=_array("joints.position", position, (n,)).tolist()),
+                   stamp_ns)
     if velocity is not None:
         msg.velocity = _array("joints.velocity", velocity, (n,)).tolist()
     if effort is not None:
@@ -362,8 +372,9 @@ def rotation_from_quaternion(q_xyzw: np.ndarray) -> np.ndarray:
 
 def encode_body_angle(theta: np.ndarray, stamp_ns: int) -> Vector3Stamped:
     """theta_N,m (3,) [rad] -> Vector3Stamped in base_link."""
-    return Vector3Stamped(header=_header(stamp_ns, BASE_FRAME),
-                          vector=_vec(_array("body_angle", theta, (3,))))
+    msg = _stamped(Vector3Stamped(), stamp_ns, BASE_FRAME)
+    _set_vec(msg.vector, _array("body_angle", theta, (3,)))
+    return msg
 
 
 def decode_body_angle(msg: Vector3Stamped) -> tuple[int, np.ndarray]:
@@ -386,10 +397,10 @@ def encode_imu(stamp_ns: int, orientation: np.ndarray, angular_velocity: np.ndar
                linear_acceleration: np.ndarray) -> Imu:
     """IMU reading -> sensor_msgs/Imu in base_link (covariances unknown: 0)."""
     q = _array("imu.orientation", orientation, (4,))
-    msg = Imu(header=_header(stamp_ns, IMU_FRAME))
+    msg = _stamped(Imu(), stamp_ns, IMU_FRAME)
     msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, q)
-    msg.angular_velocity = _vec(_array("imu.angular_velocity", angular_velocity, (3,)))
-    msg.linear_acceleration = _vec(_array("imu.linear_acceleration", linear_acceleration, (3,)))
+    _set_vec(msg.angular_velocity, _array("imu.angular_velocity", angular_velocity, (3,)))
+    _set_vec(msg.linear_acceleration, _array("imu.linear_acceleration", linear_acceleration, (3,)))
     return msg
 
 
@@ -411,8 +422,8 @@ def decode_imu(msg: Imu) -> ImuSample:
 
 def encode_foot_load(leg: str, force_n: np.ndarray, stamp_ns: int) -> WrenchStamped:
     """Contact force on a foot [N], world axes, at the foot -> WrenchStamped."""
-    msg = WrenchStamped(header=_header(stamp_ns, foot_frame(leg)))
-    msg.wrench.force = _vec(_array("foot_load", force_n, (3,)))
+    msg = _stamped(WrenchStamped(), stamp_ns, foot_frame(leg))
+    _set_vec(msg.wrench.force, _array("foot_load", force_n, (3,)))
     return msg
 
 
@@ -424,14 +435,14 @@ def decode_foot_load(msg: WrenchStamped) -> tuple[int, np.ndarray]:
 def encode_odom(stamp_ns: int, position: np.ndarray, orientation: np.ndarray,
                 linear_velocity: np.ndarray, angular_velocity: np.ndarray) -> Odometry:
     """Ground truth of base_link in odom (pose in odom; twist in base_link, REP 105)."""
-    msg = Odometry(header=_header(stamp_ns, ODOM_FRAME), child_frame_id=BASE_FRAME)
+    msg = _stamped(Odometry(child_frame_id=BASE_FRAME), stamp_ns, ODOM_FRAME)
     p = _array("odom.position", position, (3,))
     q = _array("odom.orientation", orientation, (4,))
     msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = map(float, p)
     o = msg.pose.pose.orientation
     o.x, o.y, o.z, o.w = map(float, q)
-    msg.twist.twist.linear = _vec(_array("odom.linear_velocity", linear_velocity, (3,)))
-    msg.twist.twist.angular = _vec(_array("odom.angular_velocity", angular_velocity, (3,)))
+    _set_vec(msg.twist.twist.linear, _array("odom.linear_velocity", linear_velocity, (3,)))
+    _set_vec(msg.twist.twist.angular, _array("odom.angular_velocity", angular_velocity, (3,)))
     return msg
 
 

@@ -12,6 +12,6 @@ steering:
     t_s: 0.01                 # 100 Hz control; same in every control node
     heading_gain: 0.05        # m/rad, NBT heading hold, P (not in the thesis)
     heading_integral_gain: 0.05   # m/(rad s), NBT heading hold, I
-    heading_max_offset: 0.01  # m
+    heading_max_offset: 0.007 # m; the pressed swing-end targets stay in reach (rear legs: 7.47 mm)
     check_reach: true         # ch. 20: nearest reachable point instead of an unreachable P_B
     theta_level: 0.01

@@ -10,10 +10,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nbt_common.params import CONFIG_DIR, load
-from nbt_steering.core import SteeringParams
+from nbt_planning.path_planner import PathPlannerParams, targets
+from nbt_planning.signals import F_D_LP1_SWINGS, F_D_LP2_SWINGS
+from nbt_steering.core import Steering, SteeringParams
 from nbt_steering.heading import HeadingHold
 
 NBT = load(SteeringParams, "steering", CONFIG_DIR / "steering.yaml")
+P_P = targets(load(PathPlannerParams, "path_planner", CONFIG_DIR / "path_planner.yaml"))
 MAX_STEP_RAD = 3.0
 """Largest yaw change per tick in these tests (unwrapping needs < pi)."""
 
@@ -86,3 +89,19 @@ def test_the_start_heading_is_the_reference_not_zero() -> None:
     hold = nbt_hold()
     assert [hold.offset(2.0) for _ in range(100)] == [0.0] * 100
     assert hold.offset(2.1) == pytest.approx(NBT.heading_gain * 0.1 + NBT.heading_integral_gain * 0.1 * NBT.t_s)
+
+
+@pytest.mark.parametrize("f_d", [F_D_LP2_SWINGS, F_D_LP1_SWINGS])
+@pytest.mark.parametrize("yaw", [1.0, -1.0])
+def test_the_saturated_offset_keeps_the_swing_end_targets_reachable(f_d: int, yaw: float) -> None:
+    """heading_max_offset is the largest offset at which every swing-end target, pressed 2 mm into
+    the floor (config/path_planner.yaml), stays in reach: at 0.01 m the forward-moved feet were out
+    of reach by about 1 mm, the steering sent the nearest point, and above V_D 0.30 m/s the
+    saturated hold turned the robot round instead of back (docs/thesis_deviations.md)."""
+    steering = Steering(NBT)
+    theta_d = np.array([0.5, 0.5, 0.7])  # level body: R_B = 0, P_B = P_P + heading offset
+    steering.step(p_p=P_P[f_d], t_dp=0.3, t_p=0.0, theta_nm=np.zeros(3), theta_d=theta_d, f_d=f_d)
+    out = steering.step(p_p=P_P[f_d], t_dp=0.3, t_p=0.0, theta_nm=np.array([0.0, 0.0, yaw]), theta_d=theta_d, f_d=f_d)
+    moved = np.abs(out.p_b - P_P[f_d])[:, 1]
+    assert np.count_nonzero(moved) == 2 and moved.max() == pytest.approx(NBT.heading_max_offset)  # saturated
+    assert out.unreachable == ()

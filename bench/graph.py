@@ -8,8 +8,11 @@ and the highest control rate the real-time mode sustains.
    time in the sim bridge from publishing a tick's sensors to receiving that tick's joint command,
    every control node in between), rtf, CPU time of every process (/proc, sampled) per tick and
    its peak resident memory (VmHWM).
-2. The same with --composed (every node in one process on one executor).
-3. The sim bridge's physics stepped and read alone for the same simulated time.
+2. The same with --composed (every node in one process on one executor, in-process topics on
+   the intra-process bus), and again with ``NBT_INTRA_PROCESS=0`` (every message through rclpy
+   and DDS, ``*_composed_dds``) for comparison.
+3. The sim bridge's physics stepped and read alone for the same simulated time (measured
+   between the two composed runs: the ratio rtf_composed / rtf_physics_only is the floor).
 4. launch/walk.py --realtime at each control rate (t_s of every node, a whole number of 2 ms
    physics steps that divides the run's whole seconds): the highest rate without a missed deadline (a tick whose own command had not arrived when the
    driver's timer fired; counted from the graph's first command).
@@ -52,11 +55,13 @@ def proc_sample(pid: int) -> tuple[float, float] | None:
     return (int(stat[11]) + int(stat[12])) / CLOCK_TICKS, (int(hwm.group(1)) / 1024 if hwm else 0.0)
 
 
-def walk(duration: float, *extra: str) -> tuple[dict, str, dict[str, tuple[float, float]]]:
-    """Run launch/walk.py; (JSON summary, stderr, {node: (CPU s, peak RSS MiB)}), sampled every
-    0.2 s; the CPU time counts from the first tick (the supervisor's first state), not start-up."""
+def walk(duration: float, *extra: str,
+         env: dict[str, str] | None = None) -> tuple[dict, str, dict[str, tuple[float, float]]]:
+    """Run launch/walk.py (``env``: extra environment); (JSON summary, stderr, {node: (CPU s,
+    peak RSS MiB)}), sampled every 0.2 s; the CPU time counts from the first tick (the
+    supervisor's first state), not start-up."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(100 + os.getpid() % 100)))
+               ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(100 + os.getpid() % 100)), **(env or {}))
     proc = subprocess.Popen([sys.executable, str(ROOT / "launch/walk.py"), "--duration", str(duration), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     pids: dict[str, int] = {}
@@ -95,27 +100,30 @@ def latency(stderr: str) -> tuple[float | None, float | None]:
     return (float(found.group(1)), float(found.group(2))) if found else (None, None)
 
 
-def physics_only(duration: float) -> float:
-    """The sim bridge's plant stepped and read alone (config/sim_bridge.yaml), real-time factor."""
+def physics_only(duration: float) -> tuple[float, float]:
+    """The sim bridge's plant stepped and read alone (config/sim_bridge.yaml): (real-time factor,
+    CPU ms per tick)."""
     from nbt_common.params import CONFIG_DIR, load
     from nbt_sim_bridge.node import PhysicsPlant, SimBridgeParams
 
     plant = PhysicsPlant(load(SimBridgeParams, "sim_bridge", CONFIG_DIR / "sim_bridge.yaml"))
     ticks = round(duration / plant.params.control_period_s)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for _ in range(ticks):
         plant.advance(plant.params.control_period_s)
         plant.read()
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     plant.close()
-    return duration / wall
+    return duration / wall, cpu / ticks * 1e3
 
 
-def physics_only_subprocess(duration: float) -> float:
+def physics_only_subprocess(duration: float) -> tuple[float, float]:
     """:func:`physics_only` in a child process (pybullet prints its banner on stdout)."""
-    code = f"import sys; sys.path.insert(0, {str(ROOT / 'bench')!r}); import graph; print(graph.physics_only({duration}))"
+    code = (f"import sys, json; sys.path.insert(0, {str(ROOT / 'bench')!r}); import graph; "
+            f"print(json.dumps(graph.physics_only({duration})))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    return float(proc.stdout.strip().splitlines()[-1])
+    rtf, cpu_ms = json.loads(proc.stdout.strip().splitlines()[-1])
+    return rtf, cpu_ms
 
 
 def rate_params(rate_hz: float, folder: Path) -> Path:
@@ -159,18 +167,24 @@ def main(argv: list[str] | None = None) -> int:
     load_before = os.getloadavg()
     multi, multi_err, multi_usage = walk(args.duration)
     composed, composed_err, composed_usage = walk(args.duration, "--composed")
+    physics, physics_cpu_ms = physics_only_subprocess(args.duration)
+    dds, dds_err, dds_usage = walk(args.duration, "--composed", env={"NBT_INTRA_PROCESS": "0"})
     p50, p99 = latency(multi_err)
     c50, c99 = latency(composed_err)
+    d50, d99 = latency(dds_err)
     rates = realtime_rates([float(r) for r in args.rates.split(",")], args.rate_duration)
     # a graph that never caught up answers no tick in time (no latency) and few ticks at all
     sustained = [r["rate_hz"] for r in rates if r["missed_deadlines"] == 0 and r["latency_p50_ms"] is not None]
     out = {
         "tick_latency_p50_ms": p50, "tick_latency_p99_ms": p99,
         "tick_latency_composed_p50_ms": c50, "tick_latency_composed_p99_ms": c99,
-        "rtf_multiprocess": multi["rtf"], "rtf_composed": composed["rtf"],
-        "rtf_physics_only": physics_only_subprocess(args.duration),
+        "rtf_multiprocess": multi["rtf"], "rtf_composed": composed["rtf"], "rtf_physics_only": physics,
+        "tick_latency_composed_dds_p50_ms": d50, "tick_latency_composed_dds_p99_ms": d99,
+        "rtf_composed_dds": dds["rtf"],
         "cpu_ms_per_tick_multiprocess": round(sum(c for c, _ in multi_usage.values()) / multi["ticks"] * 1e3, 3),
         "cpu_ms_per_tick_composed": round(sum(c for c, _ in composed_usage.values()) / composed["ticks"] * 1e3, 3),
+        "cpu_ms_per_tick_composed_dds": round(sum(c for c, _ in dds_usage.values()) / dds["ticks"] * 1e3, 3),
+        "cpu_ms_per_tick_physics_only": round(physics_cpu_ms, 3),
         "cpu_ms_per_tick_by_node": per_tick(multi_usage, multi["ticks"]),
         "peak_rss_mib_by_node": {name: round(rss, 1) for name, (_, rss) in multi_usage.items()},
         "peak_rss_mib_composed": round(max((r for _, r in composed_usage.values()), default=0.0), 1),

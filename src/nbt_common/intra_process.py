@@ -134,9 +134,6 @@ class BusPublisher:
         """Matched DDS subscriptions plus the in-process ones."""
         return self._dds.get_subscription_count() + len(self._bus.subscriptions.get(self.topic.name, ()))
 
-    def destroy(self) -> None:
-        self._dds.destroy()
-
 
 class Bus:
     """The in-process topics of one context: publishers, subscriptions and the delivery FIFO."""

@@ -94,9 +94,9 @@ def test_the_start_heading_is_the_reference_not_zero() -> None:
 @pytest.mark.parametrize("f_d", [F_D_LP2_SWINGS, F_D_LP1_SWINGS])
 @pytest.mark.parametrize("yaw", [1.0, -1.0])
 def test_the_saturated_offset_keeps_the_swing_end_targets_reachable(f_d: int, yaw: float) -> None:
-    """heading_max_offset is the largest offset at which every swing-end target, pressed 2 mm into
-    the floor (config/path_planner.yaml), stays in reach: at 0.01 m the forward-moved feet were out
-    of reach by about 1 mm, the steering sent the nearest point, and above V_D 0.30 m/s the
+    """At heading_max_offset every swing-end target, pressed 2 mm into the floor
+    (config/path_planner.yaml), stays in reach (the rear legs reach 7.47 mm forward): at 0.01 m the
+    forward-moved feet were out of reach by about 1 mm, the steering sent the nearest point, and above V_D 0.30 m/s the
     saturated hold turned the robot round instead of back (docs/thesis_deviations.md)."""
     steering = Steering(NBT)
     theta_d = np.array([0.5, 0.5, 0.7])  # level body: R_B = 0, P_B = P_P + heading offset

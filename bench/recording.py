@@ -5,19 +5,25 @@ recorder's overhead on the lockstep real-time factor of the real graph.
 - synthetic: every graph topic at the graph's rates (100 Hz control, nbt_tools.synthetic) for
   ``--sim-s`` simulated seconds; CDR encoding and bag writing timed separately.
 - replay: ``nbt bag replay`` core at an unlimited rate, no subscriber, isolated domain.
-- graph: ``launch/walk.py --duration D`` in lockstep, without and with ``--record``; overhead =
-  1 - rtf(recorded) / rtf(unrecorded), and the extra CPU time of all the run's processes (less
-  sensitive to the machine's load than the RTF). Skipped with ``--no-graph``.
+- graph: ``launch/walk.py --duration D`` in lockstep, ``--pairs`` times without and with
+  ``--record``, alternating, each run on a ROS domain of its own; overhead = 1 - median
+  rtf(recorded) / median rtf(unrecorded), also per pair; the extra CPU time of all the run's
+  processes (less sensitive to the machine's load than the RTF) and the recorder's own CPU
+  time; every run with its 1-min load average. Skipped with ``--no-graph``.
 
-Reproduce: ``.venv/bin/python bench/recording.py`` (about 2 min here). Last line: JSON.
+Reproduce: ``.venv/bin/python bench/recording.py`` (about 5 min on a quiet machine; each run's
+line goes to stderr as it ends). Last line: JSON.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import re
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -89,62 +95,92 @@ def _children_cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def walk(duration_s: float, record: Path | None) -> dict:
-    """Run walk.py; its JSON summary plus ``cpu_s``, the CPU time of all its processes."""
+_RECORDER_CPU = re.compile(r"\[recorder\].*closed .*: (\d+) messages.*process CPU ([\d.]+) s")
+
+
+def walk(duration_s: float, record: Path | None, domain_id: int) -> dict:
+    """Run walk.py on ROS domain ``domain_id``; its rtf plus ``cpu_s``, the CPU time of all its
+    processes, the recorder's own CPU time and message count, and the 1-min load average."""
     argv = [sys.executable, str(ROOT / "launch" / "walk.py"), "--duration", str(duration_s), "--seed", "3"]
     if record is not None:
         argv += ["--record", str(record)]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + (os.getpid() + 7) % 80), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    load_before = os.getloadavg()[0]
     cpu_before = _children_cpu_s()
     proc = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=60 + 30 * duration_s)
     if proc.returncode != 0:
         raise SystemExit(f"walk.py failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    return {**json.loads(proc.stdout.strip().splitlines()[-1]), "cpu_s": _children_cpu_s() - cpu_before}
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    run = {"recorded": record is not None, "rtf": round(summary["rtf"], 3),
+           "cpu_s": round(_children_cpu_s() - cpu_before, 2),
+           "load_1min": round((load_before + os.getloadavg()[0]) / 2, 2), "domain": domain_id,
+           "final_x_m": summary["final_base_position"][0]}
+    match = _RECORDER_CPU.search(proc.stderr)
+    if match:
+        run.update(recorder_messages=int(match.group(1)), recorder_cpu_s=float(match.group(2)))
+    return run
 
 
-def graph(duration_s: float, repeats: int, tmp: Path) -> dict:
+def _median(values: list[float]) -> float:
+    return statistics.median(values)
+
+
+def graph(duration_s: float, pairs: int, domain_base: int, tmp: Path) -> dict:
+    """``pairs`` unrecorded / recorded walks, alternating (so the machine's load affects both
+    alike); every run on its own ROS domain in ``domain_base`` .. ``domain_base + 9``."""
     from nbt_tools.reader import read_info
 
-    plain, recorded = [], []
+    runs: list[dict] = []
     size = 0
-    for i in range(repeats):  # interleaved, so machine load affects both alike
-        plain.append(walk(duration_s, None))
-        bag = tmp / f"walk{i}"
-        recorded.append(walk(duration_s, bag))
-        size = read_info(bag).size_bytes
-
-    def median(runs: list[dict], key: str) -> float:
-        return sorted(r[key] for r in runs)[len(runs) // 2]
-
-    rtf_plain, rtf_rec = median(plain, "rtf"), median(recorded, "rtf")
-    cpu_plain, cpu_rec = median(plain, "cpu_s"), median(recorded, "cpu_s")
+    for i in range(pairs):
+        for recorded in (False, True):
+            bag = tmp / f"walk{i}" if recorded else None
+            runs.append(walk(duration_s, bag, domain_base + len(runs) % 10))
+            print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
+            if bag is not None:
+                size = read_info(bag).size_bytes
+    plain = [r for r in runs if not r["recorded"]]
+    recorded_runs = [r for r in runs if r["recorded"]]
+    rtf_plain, rtf_rec = _median([r["rtf"] for r in plain]), _median([r["rtf"] for r in recorded_runs])
+    cpu_plain, cpu_rec = _median([r["cpu_s"] for r in plain]), _median([r["cpu_s"] for r in recorded_runs])
+    pair_overheads = [100.0 * (1.0 - b["rtf"] / a["rtf"]) for a, b in zip(plain, recorded_runs)]
     return {
         "graph_sim_s": duration_s,
+        "graph_pairs": pairs,
         "graph_rtf_unrecorded": round(rtf_plain, 3),
         "graph_rtf_recorded": round(rtf_rec, 3),
         "recording_overhead_pct": round(100.0 * (1.0 - rtf_rec / rtf_plain), 1),
+        "recording_overhead_pct_per_pair": [round(v, 1) for v in pair_overheads],
+        "recording_overhead_pct_median_of_pairs": round(_median(pair_overheads), 1),
         "graph_cpu_s_unrecorded": round(cpu_plain, 2),
         "graph_cpu_s_recorded": round(cpu_rec, 2),
         "recording_cpu_overhead_pct": round(100.0 * (cpu_rec / cpu_plain - 1.0), 1),
-        "load_average_1min": round(os.getloadavg()[0], 2),
+        "recorder_cpu_s": _median([r.get("recorder_cpu_s", math.nan) for r in recorded_runs]),
+        "same_final_position": len({r["final_x_m"] for r in runs}) == 1,
+        "load_1min_min_max": [min(r["load_1min"] for r in runs), max(r["load_1min"] for r in runs)],
         "graph_mib_per_sim_min": round(size / MIB * 60.0 / duration_s, 3),
+        "graph_runs": runs,
     }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-s", type=float, default=60.0, help="synthetic simulated seconds (default 60)")
-    parser.add_argument("--graph-s", type=float, default=10.0, help="graph run length [sim s] (default 10)")
-    parser.add_argument("--repeats", type=int, default=3, help="graph runs per variant, median taken (default 3)")
+    parser.add_argument("--graph-s", type=float, default=20.0, help="graph run length [sim s] (default 20)")
+    parser.add_argument("--pairs", type=int, default=5,
+                        help="unrecorded / recorded graph run pairs, alternating; medians taken (default 5)")
+    parser.add_argument("--domain-base", type=int, default=60,
+                        help="ROS domains of the graph runs: this .. this + 9, one per run (default 60)")
     parser.add_argument("--no-graph", action="store_true", help="skip the real-graph overhead runs")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="nbt_bench_rec_") as tmp:
         result = synthetic(args.sim_s, Path(tmp))
         result.update(replay_rate(Path(result.pop("_bag"))))
         if not args.no_graph:
-            result.update(graph(args.graph_s, args.repeats, Path(tmp)))
+            result.update(graph(args.graph_s, args.pairs, args.domain_base, Path(tmp)))
     for key, value in result.items():
-        print(f"{key:28s} {value}")
+        if key != "graph_runs":
+            print(f"{key:40s} {value}")
     print("reproduce: .venv/bin/python bench/recording.py " + " ".join(argv or sys.argv[1:]))
     print(json.dumps(result))
     return 0

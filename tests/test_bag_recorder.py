@@ -120,6 +120,35 @@ def test_recorder_writes_what_was_published_and_the_tf_tree(tmp_path: Path, cont
     assert odom_tf.transform.translation.x == pytest.approx(published["/odom"][-1].pose.pose.position.x)
 
 
+def test_take_all_handles_a_burst_in_publish_order(tmp_path: Path, context: Context) -> None:
+    """One batch of many ticks, taken topic by topic, is handled in publish order: each tick's
+    /odom is logged at that tick's /clock, published just before it."""
+    bag = tmp_path / "burst"
+    recorder = Recorder(bag, RecorderParams(), RECORDED, context=context)
+    source = Node("source", context=context)
+    pubs = {t.name: source.create_publisher(t.type, t.name, QoSProfile(
+        depth=1000, reliability=t.qos.reliability, durability=t.qos.durability)) for t in RECORDED}
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(source)
+    ticks = 40
+    try:
+        _spin_until(executor, lambda: all(p.get_subscription_count() for p in pubs.values()))
+        for topic, _, msg in synthetic_messages(ticks / 100.0, urdf_xml=URDF_PATH.read_text()):
+            if topic.name in pubs:
+                pubs[topic.name].publish(msg)
+        for pub in pubs.values():
+            assert pub.wait_for_all_acked(Duration(seconds=DEADLINE_S))  # all in the recorder's queues
+        taken = recorder.take_all()
+    finally:
+        recorder.close()
+        executor.shutdown()
+        recorder.destroy_node()
+        source.destroy_node()
+    assert taken == 1 + 5 * ticks  # /robot_description, then per tick /clock, /joint_states, /odom, F_D, P_B
+    odom = [(r.log_time_ns, odometry_pose(r.data)[0]) for r in read_messages(bag, ["/odom"])]
+    assert odom == [(k * 10_000_000, k * 10_000_000) for k in range(ticks)]
+
+
 def test_replay_republishes_exact_bytes_with_clock(tmp_path: Path, context: Context) -> None:
     bag = tmp_path / "source"
     written = write_synthetic_bag(bag, duration_s=0.3)
@@ -192,10 +221,6 @@ def test_recorder_process_closes_the_bag_on_sigterm(tmp_path: Path) -> None:
     counts = assert_bag_compatible(bag)
     assert {t: counts[t] for t in published} == published
     assert counts[TF_TOPIC] == published["/joint_states"] + published["/odom"]
-    # The process takes batches of many ticks (published in a burst) and handles them in
-    # arrival order: each tick's /odom is logged at that tick's /clock, which came first.
-    odom = [(r.log_time_ns, odometry_pose(r.data)[0]) for r in read_messages(bag, ["/odom"])]
-    assert len(odom) == 120 and all(log_ns == stamp_ns for log_ns, stamp_ns in odom)
 
 
 def _recoverable_end_ns(bag: Path, scratch: Path) -> int:

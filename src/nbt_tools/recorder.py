@@ -10,10 +10,12 @@ rclpy's best-effort time source sees every tick (0 before the first); the system
 /clock is not among the recorded topics.
 
 The process does not spin an executor: every ``batch_period_s`` it takes all waiting messages
-from every subscription (:meth:`Recorder.take_all`) and handles them in arrival order, so it
-wakes up 50 times a second instead of some 2000 (21 messages per control tick). The queues are
-deep enough for any batch; DDS acknowledges samples on reception, not on take. Spinning the node
-in an executor works too (one message per callback, same bag).
+from every subscription (:meth:`Recorder.take_all`) and handles them in the order they were
+published (source timestamps, one host clock), so it wakes up 50 times a second instead of
+some 2000 (21 messages per control tick), and each message is logged at the latest /clock
+published before it even when DDS delivered that /clock later (a repair after a burst). The
+queues are deep enough for any batch; DDS acknowledges samples on reception, not on take.
+Spinning the node in an executor works too (one message per callback, in arrival order).
 
 Run: ``python -m nbt_tools.recorder --output PATH [--params-file config/recorder.yaml]``.
 SIGINT or SIGTERM handles what has been received, then closes the bag (summary,
@@ -173,13 +175,13 @@ class Recorder(Node):
 
     def take_all(self) -> int:
         """Take every message waiting in the subscriptions and handle them in the order they were
-        received (rmw reception time); return how many."""
+        published (rmw source timestamp); return how many."""
         batch = []
         for name, subscription in self._subscribed:
             handle = subscription.handle
             with handle:
                 while (taken := handle.take_message(subscription.msg_type, True)) is not None:
-                    batch.append((taken[1]["received_timestamp"], name, taken[0]))
+                    batch.append((taken[1]["source_timestamp"], name, taken[0]))
         batch.sort(key=itemgetter(0))
         for _, name, data in batch:
             self._on_message(name, data)

@@ -17,9 +17,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from mcap.writer import CompressionType, Writer
-
 from nbt_tools import cdr
+from nbt_tools.mcap_stream import COMPRESSORS, McapStream
 from nbt_tools.metadata import (
     METADATA_FILE,
     SERIALIZATION_FORMAT,
@@ -39,7 +38,6 @@ LIBRARY = "nbt_tools"
 SCHEMA_ENCODING = "ros2msg"
 DEFAULT_FLUSH_NS = 1_000_000_000
 """Longest span of log time kept in an open chunk [ns]: one simulated second."""
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 _CHUNK_BYTES = 4 * 1024 * 1024
 """Upper bound of a chunk's uncompressed size; time-based flushes usually close chunks first."""
 
@@ -57,8 +55,8 @@ class BagWriter:
 
     def __init__(self, path: Path | str, *, compression: str = "zstd",
                  flush_interval_ns: int = DEFAULT_FLUSH_NS, file_name: str | None = None) -> None:
-        if compression not in _COMPRESSION:
-            raise BagError(f"compression {compression!r}: expected one of {sorted(_COMPRESSION)}")
+        if compression not in COMPRESSORS:
+            raise BagError(f"compression {compression!r}: expected one of {sorted(COMPRESSORS)}")
         if flush_interval_ns <= 0:
             raise BagError(f"flush interval {flush_interval_ns} ns: expected > 0")
         self.path = Path(path)
@@ -67,8 +65,8 @@ class BagWriter:
             raise BagError(f"{self.path}: a bag exists there already")
         self.path.mkdir(parents=True, exist_ok=True)
         self._stream = self.file_path.open("wb")
-        self._mcap = Writer(self._stream, chunk_size=_CHUNK_BYTES, compression=_COMPRESSION[compression])
-        self._mcap.start(profile=PROFILE, library=LIBRARY)
+        self._mcap = McapStream(self._stream, profile=PROFILE, library=LIBRARY, compression=compression,
+                                chunk_bytes=_CHUNK_BYTES)
         self._flush_interval_ns = flush_interval_ns
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -118,9 +116,8 @@ class BagWriter:
             raise BagError(f"topic {topic}: not added to the bag")
         if log_time_ns < 0:
             raise BagError(f"topic {topic}: negative log time {log_time_ns} ns")
-        self._mcap.add_message(channel_id=channel, log_time=log_time_ns, data=bytes(data),
-                               publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                               sequence=0)
+        self._mcap.add_message(channel, log_time_ns, log_time_ns if publish_time_ns is None else publish_time_ns,
+                               data)
         self._counts[topic] += 1
         self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
         self._end_ns = max(self._end_ns, log_time_ns)
@@ -139,7 +136,7 @@ class BagWriter:
 
     def flush(self) -> None:
         """Close the open chunk and hand everything written so far to the OS."""
-        self._mcap.flush()
+        self._mcap.close_chunk()
         self._stream.flush()
 
     def close(self) -> dict[str, Any]:

@@ -2,44 +2,78 @@
 
     python tests/_fuzz_publisher.py SECONDS RATE_HZ
 
-The stamped control inputs (IMU, foot loads, P_T, P_m, body angle) get messages drawn from the
-fuzzing strategies of tests/test_ros_fuzz.py (NaN, inf, huge values, wrong lengths, strange
-names, random stamps), round-robin at RATE_HZ wall rate for SECONDS wall seconds. Left out:
-unstamped signals (paired by arrival order, docs/interfaces.md: an extra message there is a
-protocol violation the lockstep cannot tell from a real one), /clock, and the launcher monitor's
-evidence (/joint_states sets its tick clock, /odom is ground truth, /nbt/joint_commands is what
-it checks); the in-process fuzz (tests/test_ros_fuzz.py) covers their decoders.
+Messages drawn from the fuzzing strategies of tests/test_ros_fuzz.py (NaN, inf, huge values,
+wrong lengths, strange names, random stamps), round-robin over the topics at RATE_HZ wall rate
+for SECONDS wall seconds:
+
+- the stamped control inputs (IMU, foot loads, P_T, P_m, body angle): any message;
+- the unstamped signals (A_D, V_D, F_D, theta_D, A_B, P_P, P_B): only messages their consumers'
+  decoders reject (NaN or inf V_D and theta_D, F_D = 9, A_D = 7, P_B with 3 feet, ...). These
+  are paired by arrival order (docs/interfaces.md): a message that decodes is indistinguishable
+  from a real one, so a foreign one takes a tick's slot by design; that is not what this tests.
+
+Left out: /clock, and the launcher monitor's evidence (/joint_states sets its tick clock, /odom
+is ground truth, /nbt/joint_commands is what it checks); the in-process fuzz
+(tests/test_ros_fuzz.py) covers their decoders.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import rclpy
-from hypothesis import Phase, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from rclpy.context import Context
+from rclpy.serialization import serialize_message
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_ros_fuzz import message  # noqa: E402
 
-from nbt_common import topics  # noqa: E402
+from nbt_common import messages, topics  # noqa: E402
+from nbt_common.feet_cdr import decode_feet_cdr  # noqa: E402
+from nbt_planning.node import A_D_VALUES  # noqa: E402
+from nbt_planning.signals import F_D_VALUES  # noqa: E402
+from nbt_steering.node import A_B_VALUES  # noqa: E402
 
-POOL_SIZE = 200
+POOL_SIZE = 60
 """Malformed messages prepared per topic (then sent over and over)."""
 
+UNSTAMPED_DECODERS: dict[str, Callable[[object], object]] = {
+    topics.A_D.name: lambda m: messages.decode_uint8(m, A_D_VALUES, "A_D"),
+    topics.V_D.name: lambda m: messages.decode_float(m, "V_D"),
+    topics.F_D.name: lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D"),
+    topics.THETA_D.name: lambda m: messages.decode_vector3(m, "theta_D"),
+    topics.A_B.name: lambda m: messages.decode_uint8(m, A_B_VALUES, "A_B"),
+    topics.P_P.name: lambda m: decode_feet_cdr(serialize_message(m), "P_P"),
+    topics.P_B.name: lambda m: decode_feet_cdr(serialize_message(m), "P_B"),
+}
+"""What the nodes' TickedInputs decode each unstamped signal with (their node modules)."""
 
-def pool(msg_type: type, size: int = POOL_SIZE) -> list:
-    """``size`` messages drawn by hypothesis (strategy.example() takes seconds per message)."""
+
+def rejected(decode: Callable[[object], object], msg: object) -> bool:
+    try:
+        decode(msg)
+    except messages.MessageError:
+        return True
+    return False
+
+
+def pool(msg_type: type, keep: Callable[[object], bool] = lambda _: True, size: int = POOL_SIZE) -> list:
+    """Up to ``size`` messages drawn by hypothesis that ``keep`` accepts (strategy.example()
+    takes seconds per message)."""
     out: list = []
 
-    @settings(max_examples=size, database=None, deadline=None, phases=[Phase.generate])
-    @given(message(msg_type))
+    @settings(max_examples=size, database=None, deadline=None, phases=[Phase.generate],
+              suppress_health_check=list(HealthCheck))
+    @given(message(msg_type).filter(keep))
     def collect(msg) -> None:
         out.append(msg)
 
     collect()
+    assert out, f"no {msg_type.__name__} to send"
     return out
 
 
@@ -49,8 +83,11 @@ def main() -> int:
     rclpy.init(context=context)
     node = rclpy.create_node("fuzz_publisher", context=context)
     evidence = {t.name for t in (topics.CLOCK, topics.JOINT_STATES, topics.ODOM, topics.JOINT_COMMANDS)}
-    targets = [t for t in topics.ALL_TOPICS if t.stamped and t.name not in evidence]
-    pubs = [(node.create_publisher(t.type, t.name, t.qos), pool(t.type)) for t in targets]
+    stamped = [t for t in topics.ALL_TOPICS if t.stamped and t.name not in evidence]
+    unstamped = [t for t in topics.ALL_TOPICS if t.name in UNSTAMPED_DECODERS]
+    pubs = [(node.create_publisher(t.type, t.name, t.qos), pool(t.type)) for t in stamped]
+    pubs += [(node.create_publisher(t.type, t.name, t.qos),
+              pool(t.type, lambda m, decode=UNSTAMPED_DECODERS[t.name]: rejected(decode, m))) for t in unstamped]
     print("publishing", flush=True)
     sent, end = 0, time.monotonic() + seconds
     while time.monotonic() < end:

@@ -1,4 +1,4 @@
-"""Issue 6 sec. 1-2 on the real multi-process graph: noisy feedback, pushes and state F.
+"""Issue 6 sec. 1-2 and 4 on the real multi-process graph: noisy feedback, pushes, state F, foreign messages.
 
 Two runs go at once (each graph on its own ROS domain; more starve the launchers' monitors of
 CPU on 2 cores); every assertion is on the launcher's JSON summary and node log.
@@ -7,10 +7,13 @@ CPU on 2 cores); every assertion is on the launcher's JSON summary and node log.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
-from pathlib import Path
+import time
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import pytest
 
@@ -107,24 +110,52 @@ def test_a_large_push_goes_through_state_f_and_the_walk_resumes(runs) -> None:
 FUZZER = Path(__file__).resolve().parent / "_fuzz_publisher.py"
 
 
-def test_malformed_messages_from_another_process_do_not_reach_a_motor() -> None:
-    """Issue 6 sec. 4 (b): a process publishes malformed stamped inputs into the walking graph.
+FUZZ_DURATION_S = 6.0
+"""Simulated seconds of the fuzzed walk and of its unfuzzed twin (seed 0, lockstep)."""
+FUZZ_SPEED_FRACTION = 0.9
+"""The fuzzed walk keeps at least this fraction of its unfuzzed twin's mean speed."""
+FUZZ_REJECTION_KINDS = ("non_finite", "wrong_size", "bad_value", "foreign_stamp")
+"""Rejections the fuzzer's messages must cause (nbt_common.messages, nbt_common.lockstep)."""
+LOG_INTERVAL_S = 2.0
+"""RateLimitedLog's default interval (nbt_common.node_runtime)."""
 
-    Known limitation (docs/robustness.md): foreign messages with random stamps take tick slots
-    of the lockstep pairing (nbt_common.lockstep), so the graph stalls; the driver's watchdog
-    then holds the stand pose. Asserted here: no node dies, no invalid joint command, no fall.
-    """
-    env = dict(graph_env())
-    env["ROS_DOMAIN_ID"] = str(100 + (int(env["ROS_DOMAIN_ID"]) - 100 + 53) % 100)
-    fuzzer = subprocess.Popen([sys.executable, str(FUZZER), "600", "50"], stdout=subprocess.PIPE, text=True, env=env)
-    try:
-        assert fuzzer.stdout is not None and fuzzer.stdout.readline().strip() == "publishing"
-        proc = subprocess.run([sys.executable, str(WALK), "--duration", "4", "--wall-timeout", "60"],
-                              capture_output=True, text=True, env=env, timeout=900)
-    finally:
-        fuzzer.terminate()
-        fuzzer.wait(timeout=30)
-    s = json.loads(proc.stdout.strip().splitlines()[-1])
+
+@pytest.mark.timeout(1200)  # the fuzzer's hypothesis pools, then two walks, on a shared machine
+def test_malformed_messages_from_another_process_do_not_stop_the_walk() -> None:
+    """Issue 6 sec. 4 (b): a process publishes malformed messages into the walking graph: any
+    message on the stamped inputs (random stamps), rejected ones on the unstamped signals
+    (tests/_fuzz_publisher.py). No node dies, no invalid joint command, no fall, and the walk
+    goes on: every tick answered in time (no missed deadline, no stale command at the driver)
+    and at least FUZZ_SPEED_FRACTION of the unfuzzed twin's speed. Each rejection kind is
+    logged, rate-limited."""
+    base = graph_env()
+    env = dict(base, ROS_DOMAIN_ID=str(100 + (int(base["ROS_DOMAIN_ID"]) - 100 + 53) % 100))
+    twin_env = dict(base, ROS_DOMAIN_ID=str(100 + (int(base["ROS_DOMAIN_ID"]) - 100 + 59) % 100))
+    args = [sys.executable, str(WALK), "--duration", f"{FUZZ_DURATION_S:g}", "--wall-timeout", "300"]
+
+    def walk(walk_env: dict[str, str]) -> subprocess.CompletedProcess:
+        return subprocess.run(args, capture_output=True, text=True, env=walk_env, timeout=900)
+
+    fuzzer = subprocess.Popen([sys.executable, str(FUZZER), "1800", "50"], stdout=subprocess.PIPE, text=True, env=env)
+    with ThreadPoolExecutor(1) as pool:
+        twin = pool.submit(walk, twin_env)  # while the fuzzer prepares its messages
+        try:
+            assert fuzzer.stdout is not None and fuzzer.stdout.readline().strip() == "publishing"
+            started = time.monotonic()
+            proc = walk(env)
+            wall_s = time.monotonic() - started
+        finally:
+            fuzzer.terminate()
+            fuzzer.wait(timeout=30)
+        twin_proc = twin.result()
+    s, t = (json.loads(p.stdout.strip().splitlines()[-1]) for p in (proc, twin_proc))
     assert s["nodes_died"] == [] and s["nodes_failed_at_stop"] == [], proc.stderr[-3000:]
     assert s["falls"] == 0 and s["joint_command_violations"] == 0
-    assert "rejected [non_finite]" in proc.stderr and "rejected [wrong_size]" in proc.stderr  # seen and said
+    assert s["ticks"] == t["ticks"] == round(FUZZ_DURATION_S / 0.01) + 1 and s["joint_commands"] >= s["ticks"]
+    assert "rejected [missed_deadline]" not in proc.stderr and "rejected [stale_stamp]" not in proc.stderr
+    assert t["mean_speed_mps"] > 0.1 and s["mean_speed_mps"] >= FUZZ_SPEED_FRACTION * t["mean_speed_mps"], (s, t)
+    lines = [line for line in proc.stderr.splitlines() if "rejected [" in line]
+    for kind in FUZZ_REJECTION_KINDS:
+        assert any(f"rejected [{kind}]" in line for line in lines), kind  # seen and said
+    per_node_kind = Counter(re.search(r"\[(\w+)\]: rejected \[(\w+)\]", line).groups() for line in lines)
+    assert max(per_node_kind.values()) <= wall_s / LOG_INTERVAL_S + 1, per_node_kind  # rate-limited

@@ -125,7 +125,7 @@ class SteeringParams:
         ref="NBT",
     )
     heading_max_offset: float = param(
-        0.01,
+        0.007,
         "saturation of the heading-hold offset (keeps the corrected targets near the legs' "
         "reach after a large turn, e.g. a push)",
         unit="m",

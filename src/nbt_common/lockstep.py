@@ -86,18 +86,29 @@ class _Item:
     """Ticks the TickSync had returned when the element arrived."""
 
 
-@dataclass(frozen=True)
 class Window:
-    """What a stamped element must meet to be awaited (module docstring)."""
+    """The stamps a TickSync awaits now (module docstring); reads the clock only when needed."""
 
-    clock_ns: int
-    next_ns: int
-    steps: int
+    __slots__ = ("next_ns", "steps", "_clock", "_clock_ns")
+
+    def __init__(self, next_ns: int, steps: int, clock: Callable[[], int] | None) -> None:
+        self.next_ns = next_ns
+        """The tick after the last one stepped [ns]."""
+        self.steps = steps
+        self._clock = clock
+        self._clock_ns: int | None = None
+
+    @property
+    def clock_ns(self) -> int:
+        """The node's time t [ns] (-1 without a clock)."""
+        if self._clock_ns is None:
+            self._clock_ns = -1 if self._clock is None else self._clock()
+        return self._clock_ns
 
     def awaits(self, item: _Item) -> bool:
         stamp = item.stamp_ns
         assert stamp is not None
-        return stamp <= self.clock_ns or (stamp <= self.next_ns and item.steps == self.steps)
+        return (stamp <= self.next_ns and item.steps == self.steps) or stamp <= self.clock_ns
 
 
 class TickSync:
@@ -154,12 +165,8 @@ class TickSync:
 
     def window(self) -> Window:
         """The stamps awaited now: up to the clock's t, or the next tick if it arrived after the last step."""
-        if self.last_stamp_ns is None:
-            next_ns = self.first_tick_ns + self._tick_ns
-        else:
-            next_ns = self.last_stamp_ns + self._tick_ns
-        clock_ns = -1 if self._clock_ns is None else self._clock_ns()
-        return Window(clock_ns, next_ns, self._steps)
+        last = self.first_tick_ns if self.last_stamp_ns is None else self.last_stamp_ns
+        return Window(last + self._tick_ns, self._steps, self._clock_ns)
 
     def push(self, name: str, value: Any, stamp_ns: int | None = None, *, valid: bool = True) -> str | None:
         """Add one received value; ``stamp_ns`` is required for stamped inputs. ``valid=False``
@@ -197,9 +204,11 @@ class TickSync:
 
     def ready(self) -> bool:
         """True when :meth:`pop` would return a tick."""
+        if not all(self._queues.values()):
+            return False
         window = self.window()
         self._align(window)
-        return all(self._has_head(n, window) for n in self._names)
+        return all(self._has_head(n, window) for n in self._stamped)
 
     def pop(self) -> Tick | None:
         """The oldest complete tick, removed from the FIFOs; None when not ready."""
@@ -234,8 +243,10 @@ class TickSync:
             return HISTORY
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
             return PAST
-        window = self.window()
-        if stamp_ns % self._tick_ns or stamp_ns > max(window.clock_ns, window.next_ns) + self._depth * self._tick_ns:
+        if stamp_ns % self._tick_ns:
+            return FOREIGN
+        window, reach = self.window(), self._depth * self._tick_ns
+        if stamp_ns > window.next_ns + reach and stamp_ns > window.clock_ns + reach:
             return FOREIGN
         return None
 

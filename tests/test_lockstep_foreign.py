@@ -98,11 +98,12 @@ def test_foreign_stamps_never_slip_or_stall_the_lockstep(shape_name: str, n_tick
     assert sync.resyncs == 0 and sync.overflows == 0
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(n_ticks=st.integers(1, 15), data=st.data())
-def test_foreign_stand_ins_never_replace_a_real_value(n_ticks: int, data: st.DataObject) -> None:
-    """Foreign messages that were rejected (stand-ins) arrive only after each tick's real
-    messages have been sent, or for later ticks: every tick carries exactly the real values."""
+def test_a_stand_in_never_wins_over_a_real_value(n_ticks: int, data: st.DataObject) -> None:
+    """Rejected foreign messages (stand-ins) with any stamps arrive before, between and after a
+    tick's real messages; the node drains after the tick's burst (a busy node): every tick
+    carries exactly its real values, whatever the order."""
     shape = SHAPES["supervisor"]
     clock = [0]
     sync = TickSync(shape.inputs, stamped=shape.stamped, seeds={n: "seed" for n in shape.seeded}, tick_ns=T_S_NS,
@@ -110,15 +111,17 @@ def test_foreign_stand_ins_never_replace_a_real_value(n_ticks: int, data: st.Dat
     out = []
     for k in range(n_ticks):
         clock[0] = k * T_S_NS
-        for name in data.draw(st.permutations(shape.stamped)):
-            sync.push(name, f"{name}{k}", k * T_S_NS)
-            later = data.draw(st.lists(st.tuples(st.sampled_from(shape.stamped), foreign_stamp(k)), max_size=3))
-            for other, stamp in later:
-                sync.push(other, "foreign", stamp, valid=False)
-        for name in shape.seeded:
-            sync.push(name, f"{name}{k}")
+        arrivals = [(n, f"{n}{k}", k * T_S_NS, True) for n in data.draw(st.permutations(shape.stamped))]
+        foreign = data.draw(st.lists(st.tuples(st.integers(0, len(arrivals)), st.sampled_from(shape.stamped),
+                                               foreign_stamp(k)), max_size=6))
+        for at, name, stamp in sorted(foreign, key=lambda f: f[0], reverse=True):
+            arrivals.insert(at, (name, "foreign", stamp, False))
+        for name, value, stamp, valid in arrivals:
+            sync.push(name, value, stamp, valid=valid)
         while (tick := sync.pop()) is not None:
             out.append(tick)
+        for name in shape.seeded:  # the steering's feedback of tick k
+            sync.push(name, f"{name}{k}")
     assert [t.stamp_ns for t in out] == [k * T_S_NS for k in range(n_ticks)]
     for k, tick in enumerate(out):
         assert all(tick.values[n] == f"{n}{k}" for n in shape.stamped)
@@ -232,3 +235,19 @@ def test_an_overflowing_fifo_drops_its_newest_tick_when_that_is_not_awaited() ->
     assert sync.pop().values["theta"] == "theta0"
     clock[0] = 4 * T_S_NS
     assert sync.push("theta", "theta4", 4 * T_S_NS) is None  # tick 4's element was the one dropped
+
+
+def test_a_foreign_next_tick_waiting_before_the_step_is_not_taken_for_it() -> None:
+    """The model's P_T input (complete with one message): a foreign P_T for t_1 arrives during
+    tick 0. Once tick 0 is stepped it does not count as tick 1 (it came before that step): no
+    command goes out for t_1 before the driver has published t_1, and the real P_T of t_1
+    replaces it."""
+    clock = [0]
+    sync = TickSync(("p_t",), stamped=("p_t",), tick_ns=T_S_NS, clock_ns=lambda: clock[0])
+    assert sync.push("p_t", "foreign", T_S_NS) is None
+    sync.push("p_t", "p_t0", 0)
+    assert sync.pop().values["p_t"] == "p_t0"
+    assert sync.pop() is None  # not before the clock reaches t_1
+    clock[0] = T_S_NS
+    assert sync.push("p_t", "p_t1", T_S_NS) == DUPLICATE
+    assert sync.pop().values["p_t"] == "p_t1"

@@ -9,7 +9,9 @@ recorder's overhead on the lockstep real-time factor of the real graph.
   ``--record``, alternating, each run on a ROS domain of its own; overhead = 1 - median
   rtf(recorded) / median rtf(unrecorded), also per pair; the extra CPU time of all the run's
   processes (less sensitive to the machine's load than the RTF) and the recorder's own CPU
-  time; every run with its 1-min load average. Skipped with ``--no-graph``.
+  time; every run with its 1-min load average. A run that ends elsewhere than most (another
+  graph on its domain) is counted in ``graph_runs_disturbed`` and left out. Skipped with
+  ``--no-graph``.
 
 Reproduce: ``.venv/bin/python bench/recording.py`` (about 5 min on a quiet machine; each run's
 line goes to stderr as it ends). Last line: JSON.
@@ -139,11 +141,16 @@ def graph(duration_s: float, pairs: int, domain_base: int, tmp: Path) -> dict:
             print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
             if bag is not None:
                 size = read_info(bag).size_bytes
-    plain = [r for r in runs if not r["recorded"]]
-    recorded_runs = [r for r in runs if r["recorded"]]
+    # A lockstep run is deterministic: a run that ends elsewhere than most met another graph on
+    # its ROS domain (a shared machine) and is left out.
+    usual_x = statistics.mode(r["final_x_m"] for r in runs)
+    disturbed = [r for r in runs if r["final_x_m"] != usual_x]
+    plain = [r for r in runs if not r["recorded"] and r not in disturbed]
+    recorded_runs = [r for r in runs if r["recorded"] and r not in disturbed]
     rtf_plain, rtf_rec = _median([r["rtf"] for r in plain]), _median([r["rtf"] for r in recorded_runs])
     cpu_plain, cpu_rec = _median([r["cpu_s"] for r in plain]), _median([r["cpu_s"] for r in recorded_runs])
-    pair_overheads = [100.0 * (1.0 - b["rtf"] / a["rtf"]) for a, b in zip(plain, recorded_runs)]
+    pair_overheads = [100.0 * (1.0 - b["rtf"] / a["rtf"]) for a, b in zip(runs[::2], runs[1::2])
+                      if a not in disturbed and b not in disturbed]
     return {
         "graph_sim_s": duration_s,
         "graph_pairs": pairs,
@@ -156,7 +163,7 @@ def graph(duration_s: float, pairs: int, domain_base: int, tmp: Path) -> dict:
         "graph_cpu_s_recorded": round(cpu_rec, 2),
         "recording_cpu_overhead_pct": round(100.0 * (cpu_rec / cpu_plain - 1.0), 1),
         "recorder_cpu_s": _median([r.get("recorder_cpu_s", math.nan) for r in recorded_runs]),
-        "same_final_position": len({r["final_x_m"] for r in runs}) == 1,
+        "graph_runs_disturbed": len(disturbed),
         "load_1min_min_max": [min(r["load_1min"] for r in runs), max(r["load_1min"] for r in runs)],
         "graph_mib_per_sim_min": round(size / MIB * 60.0 / duration_s, 3),
         "graph_runs": runs,

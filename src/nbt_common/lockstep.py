@@ -17,14 +17,13 @@ kind, so a foreign message cannot take a tick's slot:
   than a FIFO holds;
 - ``duplicate_stamp``: a second message for a tick already waiting. One is kept: a valid message
   replaces a stand-in (``valid=False``, its producer's message was rejected), otherwise the newer
-  one replaces the older. The real producer publishes tick k when tick k happens, a foreign
-  message for a future tick waits in the FIFO and arrives first, so the newer one is the safer
-  guess.
+  one replaces the older: the real producer publishes tick k when tick k happens, while a
+  foreign message for a future tick was already waiting, so the newer one is the safer guess.
 
 Each stamped FIFO is ordered by stamp. A stamped element is *awaited*, i.e. takes part in
 pairing, once the node's clock (the driver's /clock) has reached its stamp, or when it is the
-tick after the last one stepped (before the first step: ``first_tick_ns`` or the tick after it)
-and arrived after that step. The second case lets lockstep go on without waiting for the /clock
+tick after the last one stepped (before the first step: ``first_tick_ns`` or the tick after it,
+so that a node fed from one tick later starts without a clock) and arrived after that step. The second case lets lockstep go on without waiting for the /clock
 message, which travels on a topic of its own: the driver publishes tick k+1 only after every
 node has answered tick k, so a real message of tick k+1 always arrives after this node stepped
 tick k, and a message of tick k+1 that was already waiting came from elsewhere. Other elements

@@ -19,8 +19,8 @@ from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
 from nbt_tools.msgdefs import message_definition
 
-__all__ = ["to_plain", "encode", "decode", "encode_tf_message", "TfMessageLayout", "tf_message_layout", "POSE_FIELDS", "TF_MESSAGE",
-           "CdrError", "joint_positions", "JointStateReader", "odometry_pose", "clock_ns"]
+__all__ = ["to_plain", "encode", "decode", "encode_tf_message", "TfMessageLayout", "tf_message_layout", "POSE_FIELDS",
+           "TF_MESSAGE", "CdrError", "joint_positions", "JointStateReader", "odometry_pose", "clock_ns"]
 
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"

@@ -206,4 +206,5 @@ class TfTree:
 
 
 def _mappings(frames: Sequence[tuple[str, str]], poses: np.ndarray, time_ns: int) -> list[dict[str, Any]]:
-    return [transform_stamped(parent, child, time_ns, pose[:3], pose[3:]) for (parent, child), pose in zip(frames, poses)]
+    return [transform_stamped(parent, child, time_ns, pose[:3], pose[3:])
+            for (parent, child), pose in zip(frames, poses)]

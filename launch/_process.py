@@ -2,6 +2,8 @@
 
 Every node runs as its own OS process (``python -m MODULE ...``) in its own session, so a
 Ctrl-C on the terminal reaches the launcher only and the launcher stops the nodes in order.
+If the launcher itself is killed, its nodes get SIGTERM from the kernel (``NBT_LAUNCHER_PID``,
+nbt_common.node_runtime.stop_with_launcher) and stop cleanly.
 Each line a node prints (stdout and stderr) is copied to the launcher's stderr as
 ``[name] line``; the launcher's stdout stays free for its JSON summary.
 
@@ -21,6 +23,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TextIO
+
+from nbt_common.node_runtime import LAUNCHER_PID_ENV
 
 __all__ = ["NodeProcess", "ProcessGroup"]
 
@@ -44,6 +48,7 @@ class ProcessGroup:
                  log: TextIO = sys.stderr) -> None:
         self.nodes = list(nodes)
         self.env = dict(os.environ if env is None else env)
+        self.env[LAUNCHER_PID_ENV] = str(os.getpid())  # nodes stop when the launcher dies
         self.log = log
         self._lock = threading.Lock()
         self._stopping = False

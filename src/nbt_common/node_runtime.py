@@ -21,6 +21,7 @@ ROS resource is created. SIGINT and SIGTERM: clean shutdown, exit code 0.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import signal
 import sys
@@ -47,7 +48,7 @@ from nbt_common.topics import Topic
 
 __all__ = [
     "NodeFactory", "RateLimitedLog", "TickedInputs", "first_tick_ns", "publisher", "parse_args", "node_kwargs", "run",
-    "stop_on_signals", "spin_nodes", "subscription",
+    "stop_on_signals", "stop_with_launcher", "spin_nodes", "subscription",
 ]
 
 SPIN_TIMEOUT_S = 0.05
@@ -133,7 +134,25 @@ def stop_on_signals() -> list[int]:
     stop: list[int] = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda signum, _frame: stop.append(signum))
+    stop_with_launcher()
     return stop
+
+
+LAUNCHER_PID_ENV = "NBT_LAUNCHER_PID"
+"""Set by the launch scripts' process manager (launch/_process.py) to its own pid."""
+_PR_SET_PDEATHSIG = 1
+"""prctl(2) option: the signal a process gets when its parent dies."""
+
+
+def stop_with_launcher() -> None:
+    """On Linux, get SIGTERM (a clean stop) when the launcher named by ``NBT_LAUNCHER_PID`` dies,
+    so that a SIGKILLed launcher leaves no orphan nodes talking on its ROS domain."""
+    launcher = os.environ.get(LAUNCHER_PID_ENV)
+    if launcher is None or not sys.platform.startswith("linux"):
+        return
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != int(launcher):  # the launcher died before prctl took effect
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def spin_nodes(nodes: Sequence[Node], context: Context, stop: list[int]) -> None:

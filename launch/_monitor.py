@@ -20,6 +20,7 @@ from rclpy.qos import QoSProfile
 from nbt_common import messages, topics
 from nbt_model.geometry import DESCRIPTION, LEG_JOINT_NAMES
 from nbt_model.urdf_gen import BODY_JOINT_NAMES
+from nbt_planning.signals import F_D_VALUES
 
 __all__ = ["FALL_HEIGHT_FRACTION", "FALL_TILT_RAD", "Monitor"]
 
@@ -111,6 +112,8 @@ class Monitor(Node):
         self._fallen = fallen
 
     def _on_f_d(self, msg) -> None:
+        if msg.data not in F_D_VALUES:  # a foreign publisher's (the nodes reject it too)
+            return
         if len(self.f_d) * round(self.t_s * 1e9) <= self.until_ns:  # the n-th F_D is tick n
             self.f_d.append(int(msg.data))
 

@@ -18,6 +18,7 @@ import sys
 from collections.abc import Sequence
 
 from rclpy.context import Context
+from std_msgs.msg import Float64
 from rclpy.node import Node
 
 from nbt_common import messages, topics
@@ -25,13 +26,24 @@ from nbt_common.feet_cdr import decode_feet_cdr, encode_feet_cdr
 from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
+from nbt_planning.errors import PlanningInputError
 from nbt_planning.path_planner import PathPlanner, PathPlannerParams
-from nbt_planning.signals import F_D_VALUES
+from nbt_planning.signals import A_D_VALUES, F_D_VALUES
 from nbt_planning.trajectory_planner import TrajectoryPlanner, TrajectoryPlannerParams
 
 __all__ = ["PathPlannerNode", "TrajectoryPlannerNode", "main"]
 
-A_D_VALUES = (0, 1)
+
+def decode_v_d(msg: Float64, core: PathPlanner) -> float:
+    """V_D [m/s], refused before it takes a tick's slot unless ``core`` can walk it (e.g. a
+    foreign publisher's huge or negative value)."""
+    v_d = messages.decode_float(msg, "V_D")
+    try:
+        core.period_ticks(v_d)
+    except PlanningInputError as exc:
+        raise messages.BadValue("V_D", str(exc)) from None
+    return v_d
+
 
 
 class PathPlannerNode(Node):
@@ -49,7 +61,7 @@ class PathPlannerNode(Node):
         self._last = None
         self.inputs = TickedInputs(self, {
             "a_d": (topics.A_D, lambda m: messages.decode_uint8(m, A_D_VALUES, "A_D")),
-            "v_d": (topics.V_D, lambda m: messages.decode_float(m, "V_D")),
+            "v_d": (topics.V_D, lambda m: decode_v_d(m, self.core)),
             "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
             "tick": (topics.BODY_ANGLE, lambda m: None),
         }, self._tick, self.reject, first_tick_ns=first_tick_ns(options))

@@ -10,6 +10,8 @@ from nbt_common import LEG_PAIRS, LEGS
 from nbt_common.arrays import finite_array
 from nbt_planning.errors import PlanningInputError
 
+A_D_VALUES = (0, 1)
+"""A_D: 1 start walk, 0 else (ch. 7)."""
 F_D_STAND = 0
 """NBT addition: stand on all four feet in the stand pose (Fig. 5.4a), e.g. in state F."""
 F_D_START_WALK = 1

@@ -60,6 +60,10 @@ A_B_STOP_WALK = 1
 """A_B: stop the walk, a fall is being avoided (ch. 7)."""
 A_B_START_WALK = 2
 """A_B: the fall is avoided, the walk may start again (ch. 7)."""
+A_B_VALUES = (A_B_NONE, A_B_STOP_WALK, A_B_START_WALK)
+THETA_D_MAX_RAD = math.pi / 2
+"""Upper bound of a fall-limit angle theta_D (eq. 16.10-16.11): beyond a right angle the body
+would be past tipping, so a larger received value is refused, not used."""
 
 _SWING_PAIR_BY_F_D = {1: "LP2", 2: "LP2", 3: "LP1"}
 """F_D -> leg pair off the ground (ch. 7: 1 start walk lifts LP2, 2 LP2 swings, 3 LP1 swings)."""

@@ -11,6 +11,8 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+import numpy as np
+from geometry_msgs.msg import Vector3
 from rclpy.context import Context
 from rclpy.node import Node
 
@@ -20,11 +22,18 @@ from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
 from nbt_planning.signals import F_D_VALUES
-from nbt_steering.core import A_B_NONE, A_B_START_WALK, A_B_STOP_WALK, Steering, SteeringParams
+from nbt_steering.core import A_B_VALUES, THETA_D_MAX_RAD, Steering, SteeringParams
 
 __all__ = ["SteeringNode", "main"]
 
-A_B_VALUES = (A_B_NONE, A_B_STOP_WALK, A_B_START_WALK)
+
+def decode_theta_d(msg: Vector3) -> np.ndarray:
+    """theta_D [rad] about x, y, z; each in [0, THETA_D_MAX_RAD] or the message is refused before
+    it takes a tick's slot (a foreign publisher's out-of-range value)."""
+    theta_d = messages.decode_vector3(msg, "theta_D")
+    if not ((theta_d >= 0.0) & (theta_d <= THETA_D_MAX_RAD)).all():
+        raise messages.BadValue("theta_D", f"{theta_d.tolist()} outside [0, {THETA_D_MAX_RAD:.4f}] rad")
+    return theta_d
 
 
 class SteeringNode(Node):
@@ -43,7 +52,7 @@ class SteeringNode(Node):
         self._last = None
         self.inputs = TickedInputs(self, {
             "p_p": (topics.P_P, lambda m: decode_feet_cdr(m, "P_P")),
-            "theta_d": (topics.THETA_D, lambda m: messages.decode_vector3(m, "theta_D")),
+            "theta_d": (topics.THETA_D, decode_theta_d),
             "f_d": (topics.F_D, lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D")),
             "theta": (topics.BODY_ANGLE, lambda m: messages.decode_body_angle(m)[1]),
         }, self._tick, self.reject, raw=("p_p",), first_tick_ns=first_tick_ns(options))

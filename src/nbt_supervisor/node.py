@@ -28,14 +28,12 @@ from nbt_common.feet_cdr import decode_feet_cdr
 from nbt_common.lockstep import Tick
 from nbt_common.node_runtime import RateLimitedLog, TickedInputs, first_tick_ns, node_kwargs, publisher, run
 from nbt_common.ros_params import declare_parameter_set
-from nbt_planning.signals import F_D_VALUES
-from nbt_steering.core import A_B_NONE
+from nbt_planning.signals import A_D_VALUES, F_D_VALUES
+from nbt_steering.core import A_B_NONE, A_B_VALUES
 from nbt_supervisor.core import STATES, Supervisor, SupervisorOutput, SupervisorParams
 
 __all__ = ["SupervisorNode", "main"]
 
-A_B_VALUES = (0, 1, 2)
-A_D_VALUES = (0, 1)
 _FEEDBACK_SEED = None
 """P_B before the steering controller's first output: the supervisor takes P_m instead."""
 

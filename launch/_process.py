@@ -26,7 +26,11 @@ from typing import TextIO
 
 from nbt_common.node_runtime import LAUNCHER_PID_ENV
 
-__all__ = ["NodeProcess", "ProcessGroup"]
+__all__ = ["NodeProcess", "ProcessGroup", "STOP_TIMEOUT_S"]
+
+STOP_TIMEOUT_S = 10.0
+"""Wall time the nodes get to stop after SIGINT before SIGKILL: 0.3 s on a quiet 2-core machine,
+over 5 s seen with two test workers and benches sharing it (load average 20+)."""
 
 
 @dataclass
@@ -91,7 +95,7 @@ class ProcessGroup:
             self._print(f"[launch] node {node.name} died with exit code {code}\n")
         return died
 
-    def interrupt(self, nodes: Sequence[NodeProcess] | None = None, timeout_s: float = 5.0) -> None:
+    def interrupt(self, nodes: Sequence[NodeProcess] | None = None, timeout_s: float = STOP_TIMEOUT_S) -> None:
         """SIGINT ``nodes`` (all when None), SIGKILL those still running after ``timeout_s``."""
         running = [n for n in (self.nodes if nodes is None else nodes) if n.popen is not None and n.popen.poll() is None]
         for node in running:
@@ -105,7 +109,7 @@ class ProcessGroup:
                 node.popen.kill()
                 node.popen.wait()
 
-    def stop(self, timeout_s: float = 5.0) -> dict[str, int | None]:
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> dict[str, int | None]:
         """SIGINT every running node, SIGKILL those still running after ``timeout_s``;
         returns each node's final exit code (None if it was not running)."""
         self._stopping = True

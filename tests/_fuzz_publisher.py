@@ -8,7 +8,7 @@ for SECONDS wall seconds:
 
 - the stamped control inputs (IMU, foot loads, P_T, P_m, body angle): any message;
 - the unstamped signals (A_D, V_D, F_D, theta_D, A_B, P_P, P_B): only messages their consumers'
-  decoders reject (NaN or inf V_D and theta_D, F_D = 9, A_D = 7, P_B with 3 feet, ...). These
+  decoders reject (NaN, inf or out-of-range V_D and theta_D, F_D = 9, A_D = 7, P_B with 3 feet, ...). These
   are paired by arrival order (docs/interfaces.md): a message that decodes is indistinguishable
   from a real one, so a foreign one takes a tick's slot by design; that is not what this tests.
 
@@ -34,18 +34,24 @@ from test_ros_fuzz import message  # noqa: E402
 
 from nbt_common import messages, topics  # noqa: E402
 from nbt_common.feet_cdr import decode_feet_cdr  # noqa: E402
-from nbt_planning.node import A_D_VALUES  # noqa: E402
-from nbt_planning.signals import F_D_VALUES  # noqa: E402
-from nbt_steering.node import A_B_VALUES  # noqa: E402
+from nbt_common.params import CONFIG_DIR, load  # noqa: E402
+from nbt_planning.node import decode_v_d  # noqa: E402
+from nbt_planning.path_planner import PathPlanner, PathPlannerParams  # noqa: E402
+from nbt_planning.signals import A_D_VALUES, F_D_VALUES  # noqa: E402
+from nbt_steering.core import A_B_VALUES  # noqa: E402
+from nbt_steering.node import decode_theta_d  # noqa: E402
 
 POOL_SIZE = 60
 """Malformed messages prepared per topic (then sent over and over)."""
 
+PLANNER = PathPlanner(load(PathPlannerParams, "path_planner", CONFIG_DIR / "path_planner.yaml"))
+"""The path planner's core, for the V_D range its node accepts."""
+
 UNSTAMPED_DECODERS: dict[str, Callable[[object], object]] = {
     topics.A_D.name: lambda m: messages.decode_uint8(m, A_D_VALUES, "A_D"),
-    topics.V_D.name: lambda m: messages.decode_float(m, "V_D"),
+    topics.V_D.name: lambda m: decode_v_d(m, PLANNER),
     topics.F_D.name: lambda m: messages.decode_uint8(m, F_D_VALUES, "F_D"),
-    topics.THETA_D.name: lambda m: messages.decode_vector3(m, "theta_D"),
+    topics.THETA_D.name: decode_theta_d,
     topics.A_B.name: lambda m: messages.decode_uint8(m, A_B_VALUES, "A_B"),
     topics.P_P.name: lambda m: decode_feet_cdr(serialize_message(m), "P_P"),
     topics.P_B.name: lambda m: decode_feet_cdr(serialize_message(m), "P_B"),

@@ -100,7 +100,7 @@ def test_period_from_velocity_eq_15_7_and_15_8() -> None:
     assert planner.step(0.3, a_d=0, v_d=0.0, f_d=2).t_dp == 0.6  # V_D = 0: initial t_dP
 
 
-@pytest.mark.parametrize("v_d", [-0.1, float("nan"), float("inf"), 1.0])
+@pytest.mark.parametrize("v_d", [-0.1, float("nan"), float("inf"), 1.0, 5e-324, 1e-300, 0.005])
 def test_bad_or_unachievable_velocity_is_rejected(v_d: float) -> None:
     with pytest.raises(PlanningInputError, match="V_D"):
         PathPlanner(thesis_params()).step(0.0, a_d=0, v_d=v_d, f_d=2)

@@ -43,7 +43,7 @@ FEET = tuple(f"{leg}_foot" for leg in LEGS)
 NAMES = (*LEG_JOINT_NAMES, *BODY_JOINT_NAMES, *FEET, "", "bogus", "LF_FOOT")
 FLOATS = st.one_of(
     st.floats(-0.3, 0.3), st.floats(allow_nan=True, allow_infinity=True, width=64),
-    st.sampled_from([float("nan"), float("inf"), -float("inf"), 1e300, -1e300, 0.0]),
+    st.sampled_from([float("nan"), float("inf"), -float("inf"), 1e300, -1e300, 0.0, 5e-324]),
 )
 _LIMITS = DESCRIPTION.limits_array().reshape(-1, 2)
 _INTS = {"uint8": (0, 255), "byte": (0, 255), "octet": (0, 255), "char": (0, 255), "int8": (-128, 127),

@@ -56,6 +56,9 @@ class PathPlannerParams:
                                   "a whole number of ticks t_s", unit="s", min=1e-3, max=10.0, ref="eq. 15.7")
     t_dp_min_s: float = param(0.2, "shortest period t_dP accepted from V_D; a faster V_D is rejected", unit="s",
                               min=1e-3, max=10.0)
+    t_dp_max_s: float = param(10.0, "longest period t_dP accepted from a non-zero V_D; a slower V_D is "
+                              "rejected (a tiny V_D would give a period of eons, or an infinite one)", unit="s",
+                              min=1e-3, max=3600.0)
     foot_height_m: float = param(0.135, "x of every target: foot below the shoulder while walking", unit="m",
                                  min=0.05, max=0.1632, ref="eq. 16.8, 16.9")
     swing_end_y_m: float = param(-0.0717, "y of the swing-end target (foot forward)", unit="m", min=-0.16, max=0.16,
@@ -82,6 +85,8 @@ class PathPlannerParams:
             raise ConfigError("<set>", "t_dp_initial_s", self.t_dp_initial_s, f"not a whole number of ticks t_s={self.t_s}")
         if self.t_dp_min_s < 2.0 * self.t_s:
             raise ConfigError("<set>", "t_dp_min_s", self.t_dp_min_s, "a period needs at least two ticks t_s")
+        if self.t_dp_max_s < self.t_dp_min_s:
+            raise ConfigError("<set>", "t_dp_max_s", self.t_dp_max_s, f"below t_dp_min_s={self.t_dp_min_s}")
 
     @property
     def step_length_m(self) -> float:
@@ -169,6 +174,9 @@ class PathPlanner:
         if t_dp < self.params.t_dp_min_s:
             v_max = self.params.step_length_m / self.params.t_dp_min_s
             raise PlanningInputError(f"V_D={v_d} m/s needs t_dP={t_dp:.4f} s < t_dp_min_s; at most {v_max:.4f} m/s")
+        if t_dp > self.params.t_dp_max_s:
+            v_min = self.params.step_length_m / self.params.t_dp_max_s
+            raise PlanningInputError(f"V_D={v_d!r} m/s needs t_dP > t_dp_max_s; 0 (stand) or at least {v_min:.4f} m/s")
         return max(2, math.floor(t_dp / self.params.t_s * (1.0 + _TICK_TOL)))
 
     def step(self, t: float, *, a_d: int, v_d: float, f_d: int) -> PathPlan:

@@ -26,6 +26,7 @@ import struct
 
 import numpy as np
 
+from nbt_common.cdr_reader import CDR_LE_HEADER, CdrReader
 from nbt_common.messages import (
     FOOT_NAMES,
     BadValue,
@@ -39,10 +40,8 @@ from nbt_common.messages import (
 from nbt_common.topics import BASE_FRAME
 from nbt_model.frames import rep_to_thesis, thesis_to_rep
 
-__all__ = ["CDR_LE_HEADER", "encode_feet_cdr", "decode_feet_cdr", "stamp_of"]
+__all__ = ["encode_feet_cdr", "decode_feet_cdr", "stamp_of"]
 
-CDR_LE_HEADER = b"\x00\x01\x00\x00"
-"""Encapsulation: plain CDR, little endian."""
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
 _STAMP_END = 12
 """Byte after header.stamp."""
@@ -124,51 +123,6 @@ def encode_feet_cdr(
     return bytes(w.buf)
 
 
-class _Reader:
-    def __init__(self, data: bytes, what: str) -> None:
-        if len(data) < 4 or data[:2] != CDR_LE_HEADER[:2]:
-            raise WrongSize(what, "not a little-endian CDR message")
-        self.data, self.pos, self.what = data, 4, what
-
-    def _take(self, fmt: str, size: int, align: int) -> tuple:
-        self.pos += -(self.pos - 4) % align
-        end = self.pos + size
-        if end > len(self.data):
-            raise WrongSize(self.what, f"message truncated at byte {self.pos} of {len(self.data)}")
-        out = struct.unpack_from(fmt, self.data, self.pos)
-        self.pos = end
-        return out
-
-    def u32(self) -> int:
-        return self._take("<I", 4, 4)[0]
-
-    def i32(self) -> int:
-        return self._take("<i", 4, 4)[0]
-
-    def count(self, limit: int) -> int:
-        n = self.u32()
-        if n > limit:
-            raise WrongSize(self.what, f"sequence of {n} elements (at most {limit} expected)")
-        return n
-
-    def string(self) -> str:
-        n = self.count(len(self.data))
-        raw = self._take(f"<{n}s", n, 1)[0]
-        if not raw.endswith(b"\x00"):
-            raise WrongSize(self.what, "string without its terminating NUL")
-        return raw[:-1].decode(errors="replace")
-
-    def block(self, rows: int, cols: int) -> np.ndarray:
-        """``rows`` consecutive structs of ``cols`` float64 (no padding between them)."""
-        self.pos += -(self.pos - 4) % 8
-        end = self.pos + 8 * rows * cols
-        if end > len(self.data):
-            raise WrongSize(self.what, f"message truncated at byte {self.pos} of {len(self.data)}")
-        out = np.frombuffer(self.data, "<f8", rows * cols, self.pos).reshape(rows, cols)
-        self.pos = end
-        return out
-
-
 def stamp_of(data: bytes) -> int | None:
     """header.stamp [ns] of a serialized stamped message, None when too short."""
     if len(data) < 12:
@@ -179,8 +133,8 @@ def stamp_of(data: bytes) -> int | None:
 
 def decode_feet_cdr(data: bytes, what: str = "feet") -> FootSignal:
     """CDR bytes of a MultiDOFJointTrajectory -> FootSignal (as ``messages.decode_feet``)."""
-    r = _Reader(data, what)
-    sec, nanosec = r.i32(), r.u32()
+    r = CdrReader(data, lambda detail: WrongSize(what, detail))
+    stamp_ns = r.stamp_ns()
     if data.startswith(_FIXED, _STAMP_END):  # as encoded here: the names need no parsing
         r.pos += len(_FIXED)
         order: list[int] | slice = slice(None)
@@ -202,14 +156,13 @@ def decode_feet_cdr(data: bytes, what: str = "feet") -> FootSignal:
         if k not in (0, n):
             raise WrongSize(what, f"{k} {field} for {n} names")
         rates.append(r.block(k, 6) if k else None)
-    d_sec, d_nanosec = r.i32(), r.u32()
-    duration = (d_sec * 1_000_000_000 + d_nanosec) / 1e9
+    duration = r.stamp_ns() / 1e9  # time_from_start: a Duration, laid out as a Time
     if duration < 0:
         raise BadValue(what, f"negative time_from_start {duration}")
     positions = rep_to_thesis(_finite(what, transforms[order, :3]))
     velocities, accelerations = (
         None if arr is None else rep_to_thesis(_finite(what, arr[order, :3])) for arr in rates)
-    return FootSignal(positions=positions, stamp_ns=sec * 1_000_000_000 + nanosec, duration_s=duration,
+    return FootSignal(positions=positions, stamp_ns=stamp_ns, duration_s=duration,
                       velocities=velocities, accelerations=accelerations)
 
 

@@ -17,13 +17,13 @@ from typing import Any
 import numpy as np
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
+from nbt_common.cdr_reader import CDR_LE_HEADER, CdrReader
 from nbt_tools.msgdefs import message_definition
 
 __all__ = ["to_plain", "encode", "decode", "encode_tf_message", "TfMessageLayout", "tf_message_layout", "POSE_FIELDS",
            "TF_MESSAGE", "CdrError", "joint_positions", "JointStateReader", "odometry_pose", "clock_ns"]
 
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
-_ENCAPSULATION_LE = b"\x00\x01\x00\x00"
 """CDR little-endian encapsulation header."""
 
 
@@ -85,7 +85,7 @@ class TfMessageLayout:
 
     def __init__(self, frames: Sequence[tuple[str, str]]) -> None:
         self.frames = tuple(frames)
-        buf = bytearray(_ENCAPSULATION_LE)
+        buf = bytearray(CDR_LE_HEADER)
         buf.extend(struct.pack("<I", len(self.frames)))
         stamp_at, pose_at = [], []
         for parent, child in self.frames:
@@ -141,55 +141,20 @@ class CdrError(ValueError):
     """CDR bytes too short or malformed for the expected message."""
 
 
-class _Cursor:
-    """Reads little-endian CDR primitives, aligned relative to the encapsulation header."""
-
-    def __init__(self, data: bytes) -> None:
-        if len(data) < 4 or data[:2] != _ENCAPSULATION_LE[:2]:
-            raise CdrError("not little-endian CDR")
-        self.data, self.pos = data, 4
-
-    def _take(self, fmt: str, size: int, align: int) -> tuple:
-        self.pos += -(self.pos - 4) % align
-        end = self.pos + size
-        if end > len(self.data):
-            raise CdrError(f"message ends at byte {len(self.data)}, field needs {end}")
-        value = struct.unpack_from(fmt, self.data, self.pos)
-        self.pos = end
-        return value
-
-    def uint32(self) -> int:
-        return self._take("<I", 4, 4)[0]
-
-    def string(self) -> str:
-        n = self.uint32()
-        if n == 0 or self.pos + n > len(self.data):
-            raise CdrError("bad string length")
-        text = self.data[self.pos:self.pos + n - 1].decode("utf-8")
-        self.pos += n
-        return text
-
-    def float64s(self, n: int) -> tuple[float, ...]:
-        return self._take(f"<{n}d", 8 * n, 8) if n else ()
-
-    def stamp_ns(self) -> int:
-        sec, nanosec = self._take("<iI", 8, 4)
-        return sec * 10**9 + nanosec
+def _reader(data: bytes) -> CdrReader:
+    return CdrReader(data, CdrError)
 
 
 def _joint_state_layout(data: bytes) -> tuple[int, tuple[str, ...], int]:
     """(header stamp [ns], joint names, byte offset of the positions) of JointState CDR bytes."""
-    c = _Cursor(data)
+    c = _reader(data)
     stamp = c.stamp_ns()
     c.string()  # frame_id
-    names = tuple(c.string() for _ in range(c.uint32()))
-    count = c.uint32()
+    names = tuple(c.string() for _ in range(c.count(len(data))))
+    count = c.u32()
     if count != len(names):
         raise CdrError(f"{len(names)} joint names but {count} positions")
-    c.pos += -(c.pos - 4) % 8
-    if c.pos + 8 * len(names) > len(data):
-        raise CdrError(f"message ends at byte {len(data)}, positions need {c.pos + 8 * len(names)}")
-    return stamp, names, c.pos
+    return stamp, names, c.reserve(8 * count, 8)
 
 
 def joint_positions(data: bytes) -> tuple[int, dict[str, float]]:
@@ -228,7 +193,7 @@ class JointStateReader:
 def odometry_pose(data: bytes) -> tuple[int, str, str, tuple[float, ...], tuple[float, ...]]:
     """(stamp [ns], frame_id, child_frame_id, position xyz [m], orientation xyzw) of
     nav_msgs/msg/Odometry CDR bytes."""
-    c = _Cursor(data)
+    c = _reader(data)
     stamp = c.stamp_ns()
     frame, child = c.string(), c.string()
     pose = c.float64s(7)
@@ -237,4 +202,4 @@ def odometry_pose(data: bytes) -> tuple[int, str, str, tuple[float, ...], tuple[
 
 def clock_ns(data: bytes) -> int:
     """The time [ns] of rosgraph_msgs/msg/Clock CDR bytes."""
-    return _Cursor(data).stamp_ns()
+    return _reader(data).stamp_ns()
